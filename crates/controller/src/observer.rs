@@ -1,0 +1,122 @@
+//! The nonlinear disturbance observer (MODEL.md §5.3, paper eqs. 18–21):
+//! `φ̂ = z + L η`, `ż = −L z − L (L η + M̄⁻¹ B̄ τ)`, so that `d/dt φ̂ = L (φ − φ̂)`,
+//! integrated with forward Euler at the control rate.
+
+use serde::{Deserialize, Serialize};
+use wmr_model::{PlantParams, Violations, positive};
+
+/// Parameters of the fault observer.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObserverParams {
+    /// Whether the observer runs; without it `φ̂ ≡ 0`. Default true.
+    pub enabled: bool,
+    /// Observer gain `L = diag(l1, l2)`, 1/s; the explicit update is stable for `h·l < 2`. Default `[20, 20]`.
+    pub gain: [f64; 2],
+}
+
+impl Default for ObserverParams {
+    fn default() -> Self {
+        Self { enabled: true, gain: [20.0, 20.0] }
+    }
+}
+
+impl ObserverParams {
+    /// Records every parameter outside its range, under the table name `table`; `step`
+    /// is the control period, which bounds the gain for stability.
+    pub fn validate(&self, table: &str, step: f64, out: &mut Violations) {
+        let path = format!("{table}.gain");
+        out.check_each(&self.gain, positive, &path, "a positive observer gain");
+        for (i, &l) in self.gain.iter().enumerate() {
+            out.check(
+                !(positive(l) && l * step >= 2.0),
+                &format!("{path}[{i}]"),
+                l,
+                &format!("a gain below 2 / step = {} for a stable explicit update (h·l < 2)", 2.0 / step),
+            );
+        }
+    }
+}
+
+/// The observer's running state.
+#[derive(Debug, Clone, Copy)]
+pub struct FaultObserver {
+    enabled: bool,
+    gain: [f64; 2],
+    z: [f64; 2],
+}
+
+impl FaultObserver {
+    /// An observer started with `z[0] = −L η(0)`, so that `φ̂[0] = 0`.
+    pub fn new(params: &ObserverParams, initial_velocity: [f64; 2]) -> Self {
+        let l = params.gain;
+        Self { enabled: params.enabled, gain: l, z: [-l[0] * initial_velocity[0], -l[1] * initial_velocity[1]] }
+    }
+
+    /// The estimate `φ̂ = z + L η`.
+    #[inline]
+    pub fn estimate(&self, velocity: [f64; 2]) -> [f64; 2] {
+        if !self.enabled {
+            return [0.0; 2];
+        }
+        [self.z[0] + self.gain[0] * velocity[0], self.z[1] + self.gain[1] * velocity[1]]
+    }
+
+    /// `z[n+1] = z[n] + h (−L z[n] − L (L η[n] + M̄⁻¹ B̄ τ[n]))` with the applied torque.
+    #[inline]
+    pub fn update(&mut self, plant: &PlantParams, velocity: [f64; 2], applied: [f64; 2], h: f64) {
+        if !self.enabled {
+            return;
+        }
+        let a = plant.acceleration(applied);
+        for i in 0..2 {
+            let l = self.gain[i];
+            self.z[i] += h * (-l * self.z[i] - l * (l * velocity[i] + a[i]));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_constant_fault_is_estimated_within_one_percent_after_five_time_constants() {
+        let plant = PlantParams::default();
+        let params = ObserverParams::default();
+        let phi = [0.7, -1.3];
+        let h = 1e-3;
+        let mut eta = [0.2, 0.1];
+        let mut observer = FaultObserver::new(&params, eta);
+        assert_eq!(observer.estimate(eta), [0.0, 0.0]);
+        let steps = (5.0 / params.gain[0] / h).round() as usize;
+        for n in 0..steps {
+            // Arbitrary bounded torque, plant integrated exactly over the held step.
+            let tau = [(n as f64 * 0.01).sin(), 0.5 * (n as f64 * 0.003).cos()];
+            let a = plant.acceleration(tau);
+            observer.update(&plant, eta, tau, h);
+            eta = [eta[0] + h * (a[0] + phi[0]), eta[1] + h * (a[1] + phi[1])];
+        }
+        let est = observer.estimate(eta);
+        for i in 0..2 {
+            let rel = (est[i] - phi[i]).abs() / phi[i].abs();
+            assert!(rel < 0.01, "channel {i}: φ̂ = {}, φ = {}, relative error {rel}", est[i], phi[i]);
+            assert!(rel > 0.001, "the estimate converges exponentially, not instantly ({rel})");
+        }
+    }
+
+    #[test]
+    fn disabled_observer_estimates_nothing() {
+        let mut observer = FaultObserver::new(&ObserverParams { enabled: false, ..Default::default() }, [1.0, 1.0]);
+        observer.update(&PlantParams::default(), [1.0, 1.0], [3.0, 3.0], 1e-3);
+        assert_eq!(observer.estimate([2.0, 2.0]), [0.0, 0.0]);
+    }
+
+    #[test]
+    fn stability_bound_is_enforced() {
+        let mut v = Violations::default();
+        ObserverParams { enabled: true, gain: [20.0, 2500.0] }.validate("observer", 1e-3, &mut v);
+        assert_eq!(v.0.len(), 1);
+        assert_eq!(v.0[0].path, "observer.gain[1]");
+    }
+}

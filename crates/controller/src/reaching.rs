@@ -1,0 +1,149 @@
+//! Reaching laws (MODEL.md §5.2): the term `u_r` of the control that drives the sliding
+//! variable to zero, `ṡ ≈ −u_r`, with the `sign` or S-function switching function.
+
+use serde::{Deserialize, Serialize};
+use wmr_model::{Violations, positive};
+
+/// Which reaching law the controller uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReachingKind {
+    /// Isokinetic: `u_r = K ⊙ σ(s)` (the paper's ISMC).
+    Constant,
+    /// Exponential approach (ERA): `u_r = Q ⊙ s + K ⊙ σ(s)`.
+    Exponential,
+    /// Super-twisting (STA): `u_r = K1 ⊙ |s|^½ ⊙ σ(s) + ν`, `ν̇ = K2 ⊙ σ(s)`.
+    SuperTwisting,
+}
+
+/// The switching function `σ`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Switching {
+    /// `sign(x)` (0 at 0).
+    Sign,
+    /// The paper's S-function (eq. 27): `(1 − e^(−x/β)) / (1 + e^(−x/β)) = tanh(x / 2β)`.
+    Sigmoid,
+}
+
+impl Switching {
+    /// `σ(x)` with boundary width `width` (β; unused by `sign`).
+    #[inline]
+    pub fn eval(self, x: f64, width: f64) -> f64 {
+        match self {
+            Switching::Sign => {
+                if x > 0.0 {
+                    1.0
+                } else if x < 0.0 {
+                    -1.0
+                } else {
+                    0.0
+                }
+            }
+            Switching::Sigmoid => (x / (2.0 * width)).tanh(),
+        }
+    }
+}
+
+/// Gains of the reaching laws; each law reads only its own.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ReachingParams {
+    /// Switching gain `K` (constant and exponential laws). Default `[5, 5]`.
+    pub k: [f64; 2],
+    /// Proportional gain `Q` (exponential law), 1/s. Default `[10, 10]`.
+    pub q: [f64; 2],
+    /// Super-twisting gain `K1`. Default `[10, 10]`.
+    pub k1: [f64; 2],
+    /// Super-twisting gain `K2`. Default `[20, 20]`.
+    pub k2: [f64; 2],
+    /// Switching function. Default `sigmoid`.
+    pub switching: Switching,
+    /// Boundary width `β > 0` of the S-function. Default 0.05.
+    pub width: f64,
+}
+
+impl Default for ReachingParams {
+    fn default() -> Self {
+        Self { k: [5.0; 2], q: [10.0; 2], k1: [10.0; 2], k2: [20.0; 2], switching: Switching::Sigmoid, width: 0.05 }
+    }
+}
+
+impl ReachingParams {
+    /// Records every parameter outside its range, under the table name `table`.
+    pub fn validate(&self, table: &str, out: &mut Violations) {
+        let p = |name: &str| format!("{table}.{name}");
+        for (name, v) in [("k", &self.k), ("q", &self.q), ("k1", &self.k1), ("k2", &self.k2)] {
+            out.check_each(v, positive, &p(name), "a positive gain");
+        }
+        out.check(positive(self.width), &p("width"), self.width, "a positive boundary width β");
+    }
+}
+
+/// The running state of a reaching law over one simulation.
+#[derive(Debug, Clone, Copy)]
+pub struct ReachingLaw {
+    kind: ReachingKind,
+    params: ReachingParams,
+    nu: [f64; 2],
+}
+
+impl ReachingLaw {
+    /// A reaching law of `kind` with its state `ν(0) = 0`.
+    pub fn new(kind: ReachingKind, params: &ReachingParams) -> Self {
+        Self { kind, params: *params, nu: [0.0; 2] }
+    }
+
+    /// `u_r` for the sliding variable `s`.
+    #[inline]
+    pub fn term(&self, s: [f64; 2]) -> [f64; 2] {
+        let p = &self.params;
+        let sigma = |i: usize| p.switching.eval(s[i], p.width);
+        std::array::from_fn(|i| match self.kind {
+            ReachingKind::Constant => p.k[i] * sigma(i),
+            ReachingKind::Exponential => p.q[i] * s[i] + p.k[i] * sigma(i),
+            ReachingKind::SuperTwisting => p.k1[i] * s[i].abs().sqrt() * sigma(i) + self.nu[i],
+        })
+    }
+
+    /// Advances `ν` by one forward-Euler step of `ν̇ = K2 ⊙ σ(s)` (super-twisting only).
+    #[inline]
+    pub fn update(&mut self, s: [f64; 2], h: f64) {
+        if self.kind == ReachingKind::SuperTwisting {
+            let p = &self.params;
+            for i in 0..2 {
+                self.nu[i] += h * p.k2[i] * p.switching.eval(s[i], p.width);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn s_function_is_the_paper_formula() {
+        for &(x, beta) in &[(0.3, 1.0), (-0.02, 0.05), (1.0, 0.05)] {
+            let paper = (1.0 - (-x / beta as f64).exp()) / (1.0 + (-x / beta as f64).exp());
+            assert!((Switching::Sigmoid.eval(x, beta) - paper).abs() < 1e-12);
+        }
+        assert_eq!(Switching::Sign.eval(-3.0, 1.0), -1.0);
+        assert_eq!(Switching::Sign.eval(0.0, 1.0), 0.0);
+    }
+
+    #[test]
+    fn each_law_gives_its_formula() {
+        let p = ReachingParams { switching: Switching::Sign, ..ReachingParams::default() };
+        let s = [0.25, -4.0];
+        assert_eq!(ReachingLaw::new(ReachingKind::Constant, &p).term(s), [5.0, -5.0]);
+        assert_eq!(ReachingLaw::new(ReachingKind::Exponential, &p).term(s), [2.5 + 5.0, -40.0 - 5.0]);
+        let mut sta = ReachingLaw::new(ReachingKind::SuperTwisting, &p);
+        assert_eq!(sta.term(s), [10.0 * 0.5, -10.0 * 2.0]);
+        sta.update(s, 0.1);
+        assert_eq!(sta.term(s), [5.0 + 2.0, -20.0 - 2.0]);
+        let mut constant = ReachingLaw::new(ReachingKind::Constant, &p);
+        constant.update(s, 0.1);
+        assert_eq!(constant.term(s), [5.0, -5.0]);
+    }
+}

@@ -1,0 +1,114 @@
+//! The complete controller: kinematic law → sliding surface → reaching law, with the
+//! fault observer's estimate subtracted (MODEL.md §5.2):
+//!
+//! ```text
+//! τ = B̄⁻¹ M̄ ( η̇_c − φ̂ + λ ⊙ D^α g(e) + u_r )
+//! ```
+
+use serde::{Deserialize, Serialize};
+use wmr_model::{Command, Experiment, FeedbackLaw, Measurement, PlantParams, Violations};
+
+use crate::fractional::FractionalIntegral;
+use crate::kinematic::{KinematicGains, velocity_command};
+use crate::observer::{FaultObserver, ObserverParams};
+use crate::preset::Preset;
+use crate::reaching::{ReachingLaw, ReachingParams};
+use crate::surface::{Surface, SurfaceParams};
+
+/// Every tunable parameter of the controller.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ControllerParams {
+    /// Kinematic (outer-loop) gains.
+    pub kinematic: KinematicGains,
+    /// Sliding surface.
+    pub surface: SurfaceParams,
+    /// Reaching-law gains and switching function.
+    pub reaching: ReachingParams,
+    /// Fault observer.
+    pub observer: ObserverParams,
+}
+
+impl ControllerParams {
+    /// Records every parameter outside its range; `step` is the control period.
+    pub fn validate(&self, step: f64, out: &mut Violations) {
+        self.kinematic.validate("kinematic", out);
+        self.surface.validate("surface", out);
+        self.reaching.validate("reaching", out);
+        self.observer.validate("observer", step, out);
+    }
+}
+
+/// Buffers a controller can hand to the next run so that a sweep allocates its
+/// fractional histories once per thread.
+#[derive(Debug, Clone, Default)]
+pub struct ControllerBuffers {
+    integral: FractionalIntegral,
+}
+
+/// The sliding-mode controller of one run.
+#[derive(Debug, Clone)]
+pub struct SmcController {
+    plant: PlantParams,
+    gains: KinematicGains,
+    h: f64,
+    surface: Surface,
+    reaching: ReachingLaw,
+    observer: FaultObserver,
+    previous_command: Option<[f64; 2]>,
+    last_s: [f64; 2],
+}
+
+impl SmcController {
+    /// The controller `preset` with `params` for `experiment`, reusing `buffers`.
+    pub fn new(preset: Preset, params: &ControllerParams, experiment: &Experiment, buffers: ControllerBuffers) -> Self {
+        let h = experiment.solver.step;
+        let steps = experiment.solver.steps();
+        Self {
+            plant: experiment.plant,
+            gains: params.kinematic,
+            h,
+            surface: Surface::new(preset.surface(), &params.surface, h, steps, buffers.integral),
+            reaching: ReachingLaw::new(preset.reaching(), &params.reaching),
+            observer: FaultObserver::new(&params.observer, experiment.initial.velocity),
+            previous_command: None,
+            last_s: [0.0; 2],
+        }
+    }
+
+    /// Gives back the buffers for the next run.
+    pub fn into_buffers(self) -> ControllerBuffers {
+        ControllerBuffers { integral: self.surface.into_buffers() }
+    }
+}
+
+impl FeedbackLaw for SmcController {
+    #[inline]
+    fn command(&mut self, m: &Measurement) -> Command {
+        let eta_c = velocity_command(&self.gains, m);
+        // η̇_c by backward difference at the control rate, η̇_c[0] = 0.
+        let eta_c_dot = match self.previous_command {
+            Some(p) => [(eta_c[0] - p[0]) / self.h, (eta_c[1] - p[1]) / self.h],
+            None => [0.0; 2],
+        };
+        self.previous_command = Some(eta_c);
+        let e = [eta_c[0] - m.velocity[0], eta_c[1] - m.velocity[1]];
+        let sv = self.surface.step(e);
+        self.last_s = sv.s;
+        let u_r = self.reaching.term(sv.s);
+        let phi_hat = self.observer.estimate(m.velocity);
+        let accel: [f64; 2] = std::array::from_fn(|i| eta_c_dot[i] - phi_hat[i] + sv.lambda_derivative[i] + u_r[i]);
+        Command {
+            torque: self.plant.torque_for(accel),
+            velocity_command: eta_c,
+            surface: sv.s,
+            fault_estimate: phi_hat,
+        }
+    }
+
+    #[inline]
+    fn update(&mut self, m: &Measurement, applied: [f64; 2]) {
+        self.reaching.update(self.last_s, self.h);
+        self.observer.update(&self.plant, m.velocity, applied, self.h);
+    }
+}

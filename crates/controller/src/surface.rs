@@ -1,0 +1,163 @@
+//! Sliding surfaces (MODEL.md §5.1, paper eq. 23): `s = e + λ ⊙ D^(α−1) g(e)` with the
+//! power-law error `g(e) = |e|^ε sign(e)`. The integral surface is the special case
+//! `α = 0`, `ε = 1`, `s = e + λ ∫ e dt`.
+
+use serde::{Deserialize, Serialize};
+use wmr_model::{Violations, positive};
+
+use crate::fractional::{FractionalIntegral, FractionalMethod};
+
+/// Which sliding surface the controller uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SurfaceKind {
+    /// Integer-order integral surface (`α = 0`, `ε = 1`): the paper's ISMC family.
+    Integral,
+    /// Fractional-order surface (`0 ≤ α < 1`, `ε > 0`): the paper's FOSMC.
+    Fractional,
+}
+
+/// Parameters of the sliding surface.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SurfaceParams {
+    /// Fractional order `α` in `[0, 1)`; ignored (taken as 0) by the integral surface. Default 0.5.
+    pub alpha: f64,
+    /// Power `ε > 0` of the error in `g(e)`; ignored (taken as 1) by the integral surface. Default 0.8.
+    pub epsilon: f64,
+    /// Surface gain `λ = [λ_v, λ_ω]`, 1/s. Default `[5, 5]`.
+    pub lambda: [f64; 2],
+    /// Evaluation method of the fractional operator. Default `gl-full`.
+    pub method: FractionalMethod,
+}
+
+impl Default for SurfaceParams {
+    fn default() -> Self {
+        Self { alpha: 0.5, epsilon: 0.8, lambda: [5.0, 5.0], method: FractionalMethod::GlFull }
+    }
+}
+
+impl SurfaceParams {
+    /// Records every parameter outside its range, under the table name `table`.
+    pub fn validate(&self, table: &str, out: &mut Violations) {
+        let p = |name: &str| format!("{table}.{name}");
+        out.check((0.0..1.0).contains(&self.alpha), &p("alpha"), self.alpha, "a fractional order α with 0 ≤ α < 1");
+        out.check(positive(self.epsilon), &p("epsilon"), self.epsilon, "a positive power ε");
+        out.check_each(&self.lambda, positive, &p("lambda"), "a positive surface gain");
+    }
+
+    /// `(α, ε)` as the given surface kind uses them.
+    pub fn effective_order(&self, kind: SurfaceKind) -> (f64, f64) {
+        match kind {
+            SurfaceKind::Integral => (0.0, 1.0),
+            SurfaceKind::Fractional => (self.alpha, self.epsilon),
+        }
+    }
+}
+
+/// `g(e) = |e|^ε sign(e)`, element-wise.
+#[inline]
+pub fn power_error(e: [f64; 2], epsilon: f64) -> [f64; 2] {
+    if epsilon == 1.0 { e } else { e.map(|x| x.abs().powf(epsilon).copysign(x)) }
+}
+
+/// The running state of a sliding surface over one simulation.
+#[derive(Debug, Clone, Default)]
+pub struct Surface {
+    lambda: [f64; 2],
+    epsilon: f64,
+    h: f64,
+    integral: FractionalIntegral,
+    previous: [f64; 2],
+}
+
+/// The surface's value at one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfaceValue {
+    /// `s = e + λ ⊙ D^(α−1) g(e)`.
+    pub s: [f64; 2],
+    /// `λ ⊙ D^α g(e)`, the term of the equivalent control.
+    pub lambda_derivative: [f64; 2],
+}
+
+impl Surface {
+    /// A surface of `kind` at step `h` for `steps` samples, reusing `integral`'s buffers.
+    pub fn new(
+        kind: SurfaceKind,
+        params: &SurfaceParams,
+        h: f64,
+        steps: usize,
+        mut integral: FractionalIntegral,
+    ) -> Self {
+        let (alpha, epsilon) = params.effective_order(kind);
+        match params.method {
+            FractionalMethod::GlFull => integral.reset(alpha - 1.0, h, steps),
+        }
+        Self { lambda: params.lambda, epsilon, h, integral, previous: [0.0; 2] }
+    }
+
+    /// Feeds the velocity error `e[n]` and returns the surface at step `n`.
+    ///
+    /// `D^α g` is the backward difference of `D^(α−1) g` (MODEL.md §6), exact for the
+    /// Grünwald–Letnikov sums; for `α = 0` it is `g(e) = e` itself.
+    #[inline]
+    pub fn step(&mut self, e: [f64; 2]) -> SurfaceValue {
+        let g = power_error(e, self.epsilon);
+        let i = self.integral.push(g);
+        let d = [(i[0] - self.previous[0]) / self.h, (i[1] - self.previous[1]) / self.h];
+        self.previous = i;
+        SurfaceValue {
+            s: [e[0] + self.lambda[0] * i[0], e[1] + self.lambda[1] * i[1]],
+            lambda_derivative: [self.lambda[0] * d[0], self.lambda[1] * d[1]],
+        }
+    }
+
+    /// Gives back the operator's buffers for the next run.
+    pub fn into_buffers(self) -> FractionalIntegral {
+        self.integral
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn integral_surface_is_error_plus_lambda_times_the_integral() {
+        let params = SurfaceParams { lambda: [2.0, 3.0], ..SurfaceParams::default() };
+        let h = 0.1;
+        let mut surface = Surface::new(SurfaceKind::Integral, &params, h, 10, FractionalIntegral::default());
+        let mut sum = [0.0; 2];
+        for n in 0..10 {
+            let e = [n as f64, -(n as f64) * 0.5];
+            sum = [sum[0] + e[0] * h, sum[1] + e[1] * h];
+            let v = surface.step(e);
+            assert!((v.s[0] - (e[0] + 2.0 * sum[0])).abs() < 1e-12);
+            assert!((v.s[1] - (e[1] + 3.0 * sum[1])).abs() < 1e-12);
+            // D^0 g(e) = e.
+            assert!((v.lambda_derivative[0] - 2.0 * e[0]).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn power_error_keeps_the_sign() {
+        let g = power_error([4.0, -9.0], 0.5);
+        assert_eq!(g, [2.0, -3.0]);
+        assert_eq!(power_error([0.0, -0.0], 0.8), [0.0, -0.0]);
+    }
+
+    #[test]
+    fn fractional_surface_of_a_constant_error() {
+        // e = c constant: D^(α−1) c = c t^(1−α) / Γ(2−α); with α = 0.5, Γ(1.5) = √π/2.
+        let params = SurfaceParams { alpha: 0.5, epsilon: 1.0, lambda: [1.0, 1.0], ..SurfaceParams::default() };
+        let h = 1e-3;
+        let n = 1000;
+        let mut surface = Surface::new(SurfaceKind::Fractional, &params, h, n + 1, FractionalIntegral::default());
+        let mut last = surface.step([2.0, 2.0]);
+        for _ in 0..n {
+            last = surface.step([2.0, 2.0]);
+        }
+        let exact = 2.0 / (std::f64::consts::PI.sqrt() / 2.0);
+        assert!((last.s[0] - 2.0 - exact).abs() < 2e-3, "s = {:?}, want {}", last.s, 2.0 + exact);
+    }
+}

@@ -1,0 +1,113 @@
+//! The actuator fault (MODEL.md §2): loss of effectiveness `ρ` and a sinusoidal bias
+//! `b sin(w t)` from the onset `T_f` on, optionally ramped in over `T_ramp`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::params::{Violations, positive};
+use crate::plant::PlantParams;
+
+/// Parameters of the actuator fault. Defaults are the paper's eq. 32.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FaultParams {
+    /// Whether the fault occurs at all. Default true.
+    pub enabled: bool,
+    /// Onset time `T_f` in s. Default 10.
+    pub onset: f64,
+    /// Loss of effectiveness `ρ = [ρ1, ρ2]` (right, left wheel), each in `[0, 1)`. Default `[0.5, 0.6]`.
+    pub loss: [f64; 2],
+    /// Bias amplitude `b = [b1, b2]` in N·m (right, left wheel). Default `[2, 2]`.
+    pub bias: [f64; 2],
+    /// Bias angular frequency `w` in rad/s. Default 0.2.
+    pub frequency: f64,
+    /// Ramp duration `T_ramp` in s over which `ρ` and `b` grow linearly; 0 (the default) is abrupt.
+    pub ramp: f64,
+}
+
+impl Default for FaultParams {
+    fn default() -> Self {
+        Self { enabled: true, onset: 10.0, loss: [0.5, 0.6], bias: [2.0, 2.0], frequency: 0.2, ramp: 0.0 }
+    }
+}
+
+impl FaultParams {
+    /// The severity factor at time `t`: 0 before the onset, then `min(1, (t − T_f)/T_ramp)`.
+    #[inline]
+    pub fn severity(&self, t: f64) -> f64 {
+        if !self.enabled || t < self.onset {
+            0.0
+        } else if self.ramp > 0.0 {
+            ((t - self.onset) / self.ramp).min(1.0)
+        } else {
+            1.0
+        }
+    }
+
+    /// The torques the wheels deliver, `τ_F = (1 − ρ) ⊙ τ + τ_s(t)`, at absolute time `t`.
+    #[inline]
+    pub fn delivered(&self, t: f64, torque: [f64; 2]) -> [f64; 2] {
+        let k = self.severity(t);
+        if k == 0.0 {
+            return torque;
+        }
+        let bias = (self.frequency * t).sin();
+        [
+            (1.0 - k * self.loss[0]) * torque[0] + k * self.bias[0] * bias,
+            (1.0 - k * self.loss[1]) * torque[1] + k * self.bias[1] * bias,
+        ]
+    }
+
+    /// The composite fault in the velocity dynamics, `φ = M̄⁻¹ B̄ (τ_F − τ)` (paper eq. 9).
+    #[inline]
+    pub fn composite(&self, plant: &PlantParams, t: f64, torque: [f64; 2]) -> [f64; 2] {
+        let f = self.delivered(t, torque);
+        plant.acceleration([f[0] - torque[0], f[1] - torque[1]])
+    }
+
+    /// Records every parameter outside its range, under the table name `table`.
+    pub fn validate(&self, table: &str, out: &mut Violations) {
+        let p = |name: &str| format!("{table}.{name}");
+        out.check(self.onset.is_finite() && self.onset >= 0.0, &p("onset"), self.onset, "a time ≥ 0 in s");
+        out.check_each(&self.loss, |r| (0.0..1.0).contains(&r), &p("loss"), "a loss of effectiveness in [0, 1)");
+        out.check_each(&self.bias, f64::is_finite, &p("bias"), "a finite bias amplitude in N·m");
+        out.check(self.frequency.is_finite(), &p("frequency"), self.frequency, "a finite angular frequency in rad/s");
+        out.check(self.ramp == 0.0 || positive(self.ramp), &p("ramp"), self.ramp, "a ramp duration ≥ 0 in s");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn no_fault_before_onset_or_when_disabled() {
+        let fault = FaultParams::default();
+        assert_eq!(fault.delivered(9.999, [1.0, -2.0]), [1.0, -2.0]);
+        let off = FaultParams { enabled: false, ..fault };
+        assert_eq!(off.delivered(20.0, [1.0, -2.0]), [1.0, -2.0]);
+        assert_eq!(off.composite(&PlantParams::default(), 20.0, [1.0, -2.0]), [0.0, 0.0]);
+    }
+
+    #[test]
+    fn abrupt_fault_matches_paper_formula() {
+        let fault = FaultParams::default();
+        let t = 12.0;
+        let s = (0.2_f64 * t).sin();
+        let got = fault.delivered(t, [1.0, 3.0]);
+        assert!((got[0] - (0.5 * 1.0 + 2.0 * s)).abs() < 1e-15);
+        assert!((got[1] - (0.4 * 3.0 + 2.0 * s)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn ramp_scales_loss_and_bias_linearly() {
+        let fault = FaultParams { ramp: 4.0, ..FaultParams::default() };
+        assert_eq!(fault.severity(10.0), 0.0);
+        assert!((fault.severity(11.0) - 0.25).abs() < 1e-15);
+        assert_eq!(fault.severity(14.0), 1.0);
+        assert_eq!(fault.severity(100.0), 1.0);
+        let t = 12.0;
+        let s = (0.2_f64 * t).sin();
+        let got = fault.delivered(t, [2.0, 2.0]);
+        assert!((got[0] - ((1.0 - 0.5 * 0.5) * 2.0 + 0.5 * 2.0 * s)).abs() < 1e-15);
+    }
+}

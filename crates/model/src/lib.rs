@@ -1,0 +1,53 @@
+//! The physical side of one closed-loop experiment with a two-wheeled differential-drive
+//! robot: the plant (MODEL.md §1), the actuator fault (§2), the reference trajectories
+//! (§3), the zero-order-hold RK4 time stepping with divergence detection (§7) and the
+//! tracking metrics (§8).
+//!
+//! The controller is not part of this crate: [`simulate`] drives any [`FeedbackLaw`],
+//! so the same stepping loop serves every control design. Nothing here does I/O, starts
+//! a thread or prints.
+//!
+//! ```
+//! use wmr_model::{
+//!     simulate, Command, Experiment, FaultParams, FeedbackLaw, InitialState, Measurement,
+//!     NoProbe, PlantParams, ReferenceParams, SolverParams, Termination, Trajectory,
+//! };
+//!
+//! /// A law that commands no torque at all.
+//! struct Idle;
+//! impl FeedbackLaw for Idle {
+//!     fn command(&mut self, _m: &Measurement) -> Command { Command::default() }
+//!     fn update(&mut self, _m: &Measurement, _applied: [f64; 2]) {}
+//! }
+//!
+//! let experiment = Experiment {
+//!     plant: PlantParams::default(),
+//!     initial: InitialState { pose: [0.0, 0.0, 0.0], velocity: [1.0, 0.0] },
+//!     trajectory: Trajectory::Circle,
+//!     reference: ReferenceParams::default(),
+//!     fault: FaultParams { enabled: false, ..FaultParams::default() },
+//!     solver: SolverParams { duration: 1.0, ..SolverParams::default() },
+//! };
+//! let outcome = simulate(&experiment, &mut Idle, &mut NoProbe);
+//! assert_eq!(outcome.termination, Termination::Completed);
+//! assert_eq!(outcome.steps, 1000);
+//! ```
+
+mod angle;
+mod fault;
+mod metrics;
+mod params;
+mod plant;
+mod reference;
+mod stepping;
+
+pub use angle::wrap_angle;
+pub use fault::FaultParams;
+pub use metrics::{METRICS, MetricInfo, Metrics, MetricsAccumulator};
+pub use params::{InvalidParameter, Violations, positive};
+pub use plant::{InitialState, PlantParams, PlantState};
+pub use reference::{RefSample, ReferenceParams, Trajectory};
+pub use stepping::{
+    Command, Experiment, FeedbackLaw, Measurement, NoProbe, Outcome, Probe, SolverParams, StepSample, Termination,
+    simulate,
+};

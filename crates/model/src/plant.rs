@@ -1,0 +1,137 @@
+//! The differential-drive plant (MODEL.md §1): unicycle kinematics driven by the wheel
+//! torques through `M̄ η̇ = B̄ τ_F`, with the optional actuator saturation.
+
+use serde::{Deserialize, Serialize};
+
+use crate::params::{Violations, positive};
+
+/// Physical parameters of the robot (MODEL.md §1, paper §5).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlantParams {
+    /// Mass `m` in kg. Default 2.
+    pub mass: f64,
+    /// Moment of inertia `I` about the vertical axis, kg·m². Default 0.0675.
+    pub inertia: f64,
+    /// Distance `R` from each wheel to the symmetry axis, m. Default 0.15.
+    pub half_track: f64,
+    /// Wheel radius `r`, m. Default 0.05.
+    pub wheel_radius: f64,
+    /// Per-wheel actuator saturation `τ_max` in N·m; `None` (the default) for none.
+    pub torque_limit: Option<f64>,
+}
+
+impl Default for PlantParams {
+    fn default() -> Self {
+        Self { mass: 2.0, inertia: 0.0675, half_track: 0.15, wheel_radius: 0.05, torque_limit: None }
+    }
+}
+
+impl PlantParams {
+    /// `M̄⁻¹ B̄ τ`: the accelerations `[v̇, ω̇]` produced by wheel torques `[τ1, τ2]`.
+    #[inline]
+    pub fn acceleration(&self, torque: [f64; 2]) -> [f64; 2] {
+        let r = self.wheel_radius;
+        [(torque[0] + torque[1]) / (self.mass * r), self.half_track * (torque[0] - torque[1]) / (self.inertia * r)]
+    }
+
+    /// `B̄⁻¹ M̄ a`: the wheel torques that produce the accelerations `a = [v̇, ω̇]`
+    /// (the exact inverse of [`PlantParams::acceleration`]).
+    #[inline]
+    pub fn torque_for(&self, accel: [f64; 2]) -> [f64; 2] {
+        let half_r = 0.5 * self.wheel_radius;
+        let force = self.mass * accel[0];
+        let moment = self.inertia * accel[1] / self.half_track;
+        [half_r * (force + moment), half_r * (force - moment)]
+    }
+
+    /// The torque the wheels actually receive: `clamp(τ, −τ_max, τ_max)` per wheel.
+    #[inline]
+    pub fn saturate(&self, torque: [f64; 2]) -> [f64; 2] {
+        match self.torque_limit {
+            Some(limit) => torque.map(|t| t.clamp(-limit, limit)),
+            None => torque,
+        }
+    }
+
+    /// Records every parameter outside its physical range, under the table name `table`.
+    pub fn validate(&self, table: &str, out: &mut Violations) {
+        let p = |name: &str| format!("{table}.{name}");
+        out.check(positive(self.mass), &p("mass"), self.mass, "a positive mass in kg");
+        out.check(positive(self.inertia), &p("inertia"), self.inertia, "a positive inertia in kg·m²");
+        out.check(positive(self.half_track), &p("half_track"), self.half_track, "a positive distance in m");
+        out.check(positive(self.wheel_radius), &p("wheel_radius"), self.wheel_radius, "a positive radius in m");
+        if let Some(limit) = self.torque_limit {
+            out.check(positive(limit), &p("torque_limit"), limit, "a positive torque in N·m (or no key for none)");
+        }
+    }
+}
+
+/// The full plant state `[x, y, θ, v, ω]` (pose in the world frame, body velocities).
+pub type PlantState = [f64; 5];
+
+/// The robot's initial state (MODEL.md §3: `q(0) = [0.5, 0.5, 0.1]`, `η(0) = [0, 0]`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct InitialState {
+    /// `q(0) = [x, y, θ]` in m, m, rad.
+    pub pose: [f64; 3],
+    /// `η(0) = [v, ω]` in m/s, rad/s.
+    pub velocity: [f64; 2],
+}
+
+impl Default for InitialState {
+    fn default() -> Self {
+        Self { pose: [0.5, 0.5, 0.1], velocity: [0.0, 0.0] }
+    }
+}
+
+impl InitialState {
+    /// The initial state as a [`PlantState`].
+    pub fn state(&self) -> PlantState {
+        [self.pose[0], self.pose[1], self.pose[2], self.velocity[0], self.velocity[1]]
+    }
+
+    /// Records non-finite entries under the table name `table`.
+    pub fn validate(&self, table: &str, out: &mut Violations) {
+        out.check_each(&self.pose, f64::is_finite, &format!("{table}.pose"), "a finite number");
+        out.check_each(&self.velocity, f64::is_finite, &format!("{table}.velocity"), "a finite number");
+    }
+}
+
+/// Time derivative of the plant state for delivered wheel torques `τ_F`.
+#[inline]
+pub(crate) fn derivative(plant: &PlantParams, state: &PlantState, delivered: [f64; 2]) -> PlantState {
+    let [_, _, theta, v, omega] = *state;
+    let (sin, cos) = theta.sin_cos();
+    let [dv, domega] = plant.acceleration(delivered);
+    [v * cos, v * sin, omega, dv, domega]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn torque_for_inverts_acceleration() {
+        let plant = PlantParams::default();
+        for tau in [[1.0, 0.0], [0.0, 1.0], [2.5, -0.75], [-3.0, -3.0]] {
+            let back = plant.torque_for(plant.acceleration(tau));
+            assert!((back[0] - tau[0]).abs() < 1e-12 && (back[1] - tau[1]).abs() < 1e-12, "{tau:?} -> {back:?}");
+        }
+        // Equal torques drive straight ahead: v̇ = 2τ/(m r), ω̇ = 0.
+        let a = plant.acceleration([1.0, 1.0]);
+        assert!((a[0] - 20.0).abs() < 1e-12 && a[1] == 0.0);
+        // Opposite torques spin in place: ω̇ = 2Rτ/(I r).
+        let a = plant.acceleration([1.0, -1.0]);
+        assert!(a[0] == 0.0 && (a[1] - 2.0 * 0.15 / (0.0675 * 0.05)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn saturation_clamps_each_wheel() {
+        let plant = PlantParams { torque_limit: Some(2.0), ..PlantParams::default() };
+        assert_eq!(plant.saturate([3.0, -5.0]), [2.0, -2.0]);
+        assert_eq!(plant.saturate([1.0, -1.5]), [1.0, -1.5]);
+        assert_eq!(PlantParams::default().saturate([30.0, -50.0]), [30.0, -50.0]);
+    }
+}

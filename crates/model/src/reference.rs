@@ -1,0 +1,202 @@
+//! Reference trajectories (MODEL.md §3), each evaluated in closed form at any time: the
+//! paper's `circle` and `eight` (two tangent circles), and a smooth `lemniscate`.
+
+use std::f64::consts::{PI, TAU};
+
+use serde::{Deserialize, Serialize};
+
+use crate::params::{Violations, positive};
+
+/// Which reference the robot tracks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Trajectory {
+    /// Paper case 1: a circle of radius `v_r/ω_r` through the origin, counter-clockwise.
+    Circle,
+    /// Paper case 2: two tangent circles traversed alternately (`ω_r = ±ω0`).
+    Eight,
+    /// A smooth figure eight `x = A sin(Ωt)`, `y = (A/2) sin(2Ωt)`.
+    Lemniscate,
+}
+
+impl Trajectory {
+    /// Every trajectory, in a stable order.
+    pub const ALL: [Trajectory; 3] = [Trajectory::Circle, Trajectory::Eight, Trajectory::Lemniscate];
+
+    /// The name used in configuration files and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Trajectory::Circle => "circle",
+            Trajectory::Eight => "eight",
+            Trajectory::Lemniscate => "lemniscate",
+        }
+    }
+}
+
+/// Shape parameters of the references; each trajectory reads only its own.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ReferenceParams {
+    /// `v_r` in m/s for `circle` and `eight`. Default 2.
+    pub speed: f64,
+    /// `ω_r` (circle) or `ω0` (eight) in rad/s. Default 1.
+    pub turn_rate: f64,
+    /// Lemniscate amplitude `A` in m. Default 4.
+    pub amplitude: f64,
+    /// Lemniscate angular frequency `Ω` in rad/s. Default 0.25.
+    pub frequency: f64,
+}
+
+impl Default for ReferenceParams {
+    fn default() -> Self {
+        Self { speed: 2.0, turn_rate: 1.0, amplitude: 4.0, frequency: 0.25 }
+    }
+}
+
+impl ReferenceParams {
+    /// Records every parameter outside its range, under the table name `table`.
+    pub fn validate(&self, table: &str, out: &mut Violations) {
+        let p = |name: &str| format!("{table}.{name}");
+        out.check(positive(self.speed), &p("speed"), self.speed, "a positive speed in m/s");
+        out.check(positive(self.turn_rate), &p("turn_rate"), self.turn_rate, "a positive turn rate in rad/s");
+        out.check(positive(self.amplitude), &p("amplitude"), self.amplitude, "a positive amplitude in m");
+        out.check(positive(self.frequency), &p("frequency"), self.frequency, "a positive angular frequency in rad/s");
+    }
+}
+
+/// The reference at one instant: pose `q_r = [x_r, y_r, θ_r]` and velocities `[v_r, ω_r]`.
+/// `θ_r` is continuous in time (unwrapped).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RefSample {
+    /// `x_r` in m.
+    pub x: f64,
+    /// `y_r` in m.
+    pub y: f64,
+    /// `θ_r` in rad, continuous in time.
+    pub theta: f64,
+    /// `v_r` in m/s.
+    pub v: f64,
+    /// `ω_r` in rad/s.
+    pub omega: f64,
+}
+
+impl Trajectory {
+    /// The reference at absolute time `t` (s).
+    pub fn sample(self, p: &ReferenceParams, t: f64) -> RefSample {
+        match self {
+            Trajectory::Circle => arc(p.speed, p.turn_rate, t),
+            Trajectory::Eight => {
+                let w0 = p.turn_rate;
+                let half = TAU / w0;
+                let tm = t - 2.0 * half * (t / (2.0 * half)).floor();
+                if tm < half {
+                    arc(p.speed, w0, tm)
+                } else {
+                    // Second circle: start at the origin heading 2π, turning clockwise.
+                    let r = arc(p.speed, w0, tm - half);
+                    RefSample { x: r.x, y: -r.y, theta: TAU - r.theta, v: r.v, omega: -w0 }
+                }
+            }
+            Trajectory::Lemniscate => lemniscate(p.amplitude, p.frequency, t),
+        }
+    }
+}
+
+/// A counter-clockwise circle from the origin with heading 0: `θ = ωt`,
+/// `x = (v/ω) sin θ`, `y = (v/ω)(1 − cos θ)`.
+fn arc(v: f64, w: f64, t: f64) -> RefSample {
+    let theta = w * t;
+    let (s, c) = theta.sin_cos();
+    let radius = v / w;
+    RefSample { x: radius * s, y: radius * (1.0 - c), theta, v, omega: w }
+}
+
+/// `x = A sin(Ωt)`, `y = (A/2) sin(2Ωt)`, with `v_r`, `ω_r`, `θ_r` from paper eq. 11.
+fn lemniscate(a: f64, w: f64, t: f64) -> RefSample {
+    let u = w * t;
+    let (s1, c1) = u.sin_cos();
+    let (s2, c2) = (2.0 * u).sin_cos();
+    let (dx, dy) = (a * w * c1, a * w * c2);
+    let (ddx, ddy) = (-a * w * w * s1, -2.0 * a * w * w * s2);
+    let speed2 = dx * dx + dy * dy;
+    // atan2 jumps by 2π where the path crosses the negative x direction, which happens
+    // (within each period of u) only for u ∈ (3π/4, 5π/4); shifting that stretch by −2π
+    // makes the heading continuous and periodic.
+    let um = u.rem_euclid(TAU);
+    let mut theta = dy.atan2(dx);
+    if um > 0.75 * PI && um < 1.25 * PI && theta > 0.0 {
+        theta -= TAU;
+    }
+    RefSample { x: a * s1, y: 0.5 * a * s2, theta, v: speed2.sqrt(), omega: (dx * ddy - dy * ddx) / speed2 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: f64, b: f64, tol: f64) -> bool {
+        (a - b).abs() <= tol
+    }
+
+    #[test]
+    fn circle_is_exact() {
+        let p = ReferenceParams::default();
+        let r = Trajectory::Circle.sample(&p, PI / 2.0);
+        assert!(close(r.x, 2.0, 1e-14) && close(r.y, 2.0, 1e-14) && close(r.theta, PI / 2.0, 1e-15));
+        let r = Trajectory::Circle.sample(&p, PI);
+        assert!(close(r.x, 0.0, 1e-14) && close(r.y, 4.0, 1e-14));
+    }
+
+    #[test]
+    fn eight_returns_to_origin_with_heading_zero_every_period() {
+        for p in [ReferenceParams::default(), ReferenceParams { speed: 1.5, turn_rate: 0.7, ..Default::default() }] {
+            let period = 2.0 * TAU / p.turn_rate;
+            for k in 1..=4 {
+                let r = Trajectory::Eight.sample(&p, k as f64 * period);
+                assert!(close(r.x, 0.0, 1e-9) && close(r.y, 0.0, 1e-9), "period {k}: {r:?}");
+                assert!(close(r.theta, 0.0, 1e-9), "period {k}: heading {}", r.theta);
+                assert_eq!(r.omega, p.turn_rate);
+            }
+            // Half way through a period: back at the origin, one full turn done, now turning clockwise.
+            let r = Trajectory::Eight.sample(&p, 0.5 * period + 1e-12);
+            assert!(close(r.x, 0.0, 1e-9) && close(r.y, 0.0, 1e-9) && close(r.theta, TAU, 1e-9));
+            assert_eq!(r.omega, -p.turn_rate);
+            // The second circle lies below the x axis: its lowest point is −2 v/ω0.
+            let r = Trajectory::Eight.sample(&p, 0.75 * period);
+            assert!(close(r.y, -2.0 * p.speed / p.turn_rate, 1e-9), "{r:?}");
+        }
+    }
+
+    #[test]
+    fn eight_is_consistent_with_its_kinematics() {
+        // Finite differences of the pose reproduce v_r and ω_r away from the switching instants.
+        let p = ReferenceParams::default();
+        let dt = 1e-6;
+        for &t in &[1.0, 5.0, 8.0, 11.0, 20.0] {
+            let (a, b) = (Trajectory::Eight.sample(&p, t), Trajectory::Eight.sample(&p, t + dt));
+            let vx = (b.x - a.x) / dt;
+            let vy = (b.y - a.y) / dt;
+            assert!(close(vx, a.v * a.theta.cos(), 1e-4) && close(vy, a.v * a.theta.sin(), 1e-4), "t={t}");
+            assert!(close((b.theta - a.theta) / dt, a.omega, 1e-4), "t={t}");
+        }
+    }
+
+    #[test]
+    fn lemniscate_heading_is_continuous_and_consistent() {
+        let p = ReferenceParams::default();
+        let dt = 1e-3;
+        let mut prev = Trajectory::Lemniscate.sample(&p, 0.0);
+        assert!(close(prev.theta, PI / 4.0, 1e-15));
+        let mut t = dt;
+        while t < 3.0 * TAU / p.frequency {
+            let r = Trajectory::Lemniscate.sample(&p, t);
+            // Heading increments match ω_r dt (continuity, no 2π jumps).
+            let dtheta = r.theta - prev.theta;
+            assert!(close(dtheta, 0.5 * (r.omega + prev.omega) * dt, 1e-6), "t={t}: jump {dtheta}");
+            // Pose increments match the unicycle kinematics.
+            assert!(close(r.x - prev.x, 0.5 * (r.v * r.theta.cos() + prev.v * prev.theta.cos()) * dt, 1e-6));
+            prev = r;
+            t += dt;
+        }
+    }
+}

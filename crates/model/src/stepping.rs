@@ -1,0 +1,321 @@
+//! Time stepping of the closed loop (MODEL.md §7): at each control instant the feedback
+//! law computes a torque, which is held (zero-order hold) while the plant advances one
+//! period with classical RK4; a run that leaves the finite numbers or strays too far from
+//! the reference ends as diverged, never as a panic.
+
+use serde::{Deserialize, Serialize};
+
+use crate::fault::FaultParams;
+use crate::metrics::{Metrics, MetricsAccumulator};
+use crate::params::{Violations, positive};
+use crate::plant::{InitialState, PlantParams, PlantState, derivative};
+use crate::reference::{RefSample, ReferenceParams, Trajectory};
+
+/// Control period, duration and the limits of one run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SolverParams {
+    /// Control period `h` in s. Default 1e-3; typical 1e-4 to 1e-2.
+    pub step: f64,
+    /// Duration `T` in s. Default 30. The run has `N = round(T/h)` steps.
+    pub duration: f64,
+    /// Position-error norm in m beyond which the run ends as diverged. Default 100.
+    pub divergence_bound: f64,
+    /// Band in m that the position error must stay inside for the run to count as
+    /// recovered after the fault (MODEL.md §8). Default 0.05.
+    pub recovery_band: f64,
+}
+
+impl Default for SolverParams {
+    fn default() -> Self {
+        Self { step: 1e-3, duration: 30.0, divergence_bound: 100.0, recovery_band: 0.05 }
+    }
+}
+
+impl SolverParams {
+    /// The number of control steps `N`: `T/h` rounded to the nearest integer.
+    pub fn steps(&self) -> usize {
+        (self.duration / self.step).round() as usize
+    }
+
+    /// Records every parameter outside its range, under the table name `table`.
+    pub fn validate(&self, table: &str, out: &mut Violations) {
+        let p = |name: &str| format!("{table}.{name}");
+        out.check(positive(self.step), &p("step"), self.step, "a positive control period in s");
+        out.check(
+            positive(self.duration) && self.duration > self.step,
+            &p("duration"),
+            self.duration,
+            &format!("a duration in s longer than the step ({})", self.step),
+        );
+        out.check(
+            self.step <= 0.0 || self.duration / self.step <= 1e8,
+            &p("step"),
+            self.step,
+            "at most 1e8 steps per run (duration / step)",
+        );
+        out.check(
+            positive(self.divergence_bound),
+            &p("divergence_bound"),
+            self.divergence_bound,
+            "a positive distance in m",
+        );
+        out.check(positive(self.recovery_band), &p("recovery_band"), self.recovery_band, "a positive distance in m");
+    }
+}
+
+/// Everything about one experiment that is not the controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Experiment {
+    /// Robot parameters.
+    pub plant: PlantParams,
+    /// Robot initial state.
+    pub initial: InitialState,
+    /// Which reference to track.
+    pub trajectory: Trajectory,
+    /// Reference shape parameters.
+    pub reference: ReferenceParams,
+    /// Actuator fault.
+    pub fault: FaultParams,
+    /// Time stepping and limits.
+    pub solver: SolverParams,
+}
+
+/// What the feedback law sees at control step `n`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    /// Step index `n`.
+    pub n: usize,
+    /// Time `t_n = n h` in s.
+    pub t: f64,
+    /// Pose `q = [x, y, θ]`.
+    pub pose: [f64; 3],
+    /// Velocities `η = [v, ω]`.
+    pub velocity: [f64; 2],
+    /// The reference at `t_n`.
+    pub reference: RefSample,
+}
+
+/// What the feedback law returns at one step: the torque and the internal signals that
+/// the metrics and traces report.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Command {
+    /// Commanded wheel torques `τ = [τ1, τ2]` in N·m, before saturation.
+    pub torque: [f64; 2],
+    /// Commanded velocities `η_c = [v_c, ω_c]`.
+    pub velocity_command: [f64; 2],
+    /// Sliding variable `s` (zero for laws without one).
+    pub surface: [f64; 2],
+    /// Fault estimate `φ̂` (zero for laws without an observer).
+    pub fault_estimate: [f64; 2],
+}
+
+/// A discrete-time feedback law driven by [`simulate`].
+pub trait FeedbackLaw {
+    /// Computes the command at step `n` from the measurement.
+    fn command(&mut self, m: &Measurement) -> Command;
+    /// Advances the law's internal states after the torque `applied` (after saturation)
+    /// has been held over the step.
+    fn update(&mut self, m: &Measurement, applied: [f64; 2]);
+}
+
+/// Everything known at one control step, for traces.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepSample {
+    /// What the law saw.
+    pub measurement: Measurement,
+    /// What the law returned.
+    pub command: Command,
+    /// Torque after saturation, `τ` as applied.
+    pub applied: [f64; 2],
+    /// Torque the faulty wheels deliver at `t_n`, `τ_F`.
+    pub delivered: [f64; 2],
+    /// Composite fault `φ` at `t_n`.
+    pub fault: [f64; 2],
+}
+
+/// Receives every step of a run (for traces); [`NoProbe`] ignores them at no cost.
+pub trait Probe {
+    /// Called once per control step, before the plant advances.
+    fn record(&mut self, sample: &StepSample);
+}
+
+/// A probe that records nothing.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoProbe;
+
+impl Probe for NoProbe {
+    #[inline]
+    fn record(&mut self, _sample: &StepSample) {}
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Termination {
+    /// All `N` steps were taken.
+    Completed,
+    /// The run left the finite numbers or the divergence bound.
+    Diverged {
+        /// Time in s at which divergence was detected.
+        time: f64,
+        /// What diverged, in words.
+        reason: String,
+    },
+}
+
+/// The result of one run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// How the run ended.
+    pub termination: Termination,
+    /// Control steps taken.
+    pub steps: usize,
+    /// Metrics over the steps taken (meaningful for completed runs).
+    pub metrics: Metrics,
+}
+
+/// Runs one closed-loop simulation of `experiment` under the feedback `law`.
+pub fn simulate<L: FeedbackLaw, P: Probe>(experiment: &Experiment, law: &mut L, probe: &mut P) -> Outcome {
+    let Experiment { plant, initial, trajectory, reference, fault, solver } = experiment;
+    let h = solver.step;
+    let steps = solver.steps();
+    let mut state = initial.state();
+    let mut metrics = MetricsAccumulator::new(fault, solver, steps);
+    let diverged = |n: usize, reason: String, metrics: MetricsAccumulator| Outcome {
+        termination: Termination::Diverged { time: n as f64 * h, reason },
+        steps: n,
+        metrics: metrics.finish(),
+    };
+
+    for n in 0..steps {
+        let t = n as f64 * h;
+        let r = trajectory.sample(reference, t);
+        let [x, y, theta, v, omega] = state;
+        let (ex, ey) = (r.x - x, r.y - y);
+        let distance = ex.hypot(ey);
+        if !state.iter().all(|s| s.is_finite()) {
+            return diverged(n, format!("non-finite state {state:?}"), metrics);
+        }
+        if distance > solver.divergence_bound {
+            return diverged(
+                n,
+                format!("position error {distance:.3} m exceeds the bound {} m", solver.divergence_bound),
+                metrics,
+            );
+        }
+        let m = Measurement { n, t, pose: [x, y, theta], velocity: [v, omega], reference: r };
+        let command = law.command(&m);
+        if !command.torque.iter().all(|u| u.is_finite()) {
+            return diverged(n, format!("non-finite torque {:?}", command.torque), metrics);
+        }
+        let applied = plant.saturate(command.torque);
+        let delivered = fault.delivered(t, applied);
+        let phi = plant.acceleration([delivered[0] - applied[0], delivered[1] - applied[1]]);
+        let sample = StepSample { measurement: m, command, applied, delivered, fault: phi };
+        metrics.record(&sample);
+        probe.record(&sample);
+        law.update(&m, applied);
+        state = rk4_step(plant, fault, &state, t, h, applied);
+    }
+    if !state.iter().all(|s| s.is_finite()) {
+        return diverged(steps, format!("non-finite state {state:?}"), metrics);
+    }
+    Outcome { termination: Termination::Completed, steps, metrics: metrics.finish() }
+}
+
+/// One classical RK4 step of the plant from `t` to `t + h` with the torque held at
+/// `torque`; the fault is evaluated at each stage's time.
+#[inline]
+pub(crate) fn rk4_step(
+    plant: &PlantParams,
+    fault: &FaultParams,
+    state: &PlantState,
+    t: f64,
+    h: f64,
+    torque: [f64; 2],
+) -> PlantState {
+    let f = |time: f64, s: &PlantState| derivative(plant, s, fault.delivered(time, torque));
+    let axpy = |a: f64, k: &PlantState| -> PlantState { std::array::from_fn(|i| state[i] + a * k[i]) };
+    let k1 = f(t, state);
+    let k2 = f(t + 0.5 * h, &axpy(0.5 * h, &k1));
+    let k3 = f(t + 0.5 * h, &axpy(0.5 * h, &k2));
+    let k4 = f(t + h, &axpy(h, &k3));
+    std::array::from_fn(|i| state[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const NO_FAULT: FaultParams =
+        FaultParams { enabled: false, onset: 0.0, loss: [0.0, 0.0], bias: [0.0, 0.0], frequency: 0.0, ramp: 0.0 };
+
+    fn integrate(state: PlantState, torque: [f64; 2], fault: &FaultParams, h: f64, steps: usize) -> PlantState {
+        let plant = PlantParams::default();
+        (0..steps).fold(state, |s, n| rk4_step(&plant, fault, &s, n as f64 * h, h, torque))
+    }
+
+    #[test]
+    fn constant_velocity_gives_the_exact_straight_line() {
+        let s = integrate([1.0, -2.0, 0.3, 1.5, 0.0], [0.0, 0.0], &NO_FAULT, 0.01, 1000);
+        assert!((s[0] - (1.0 + 15.0 * 0.3_f64.cos())).abs() < 1e-12);
+        assert!((s[1] - (-2.0 + 15.0 * 0.3_f64.sin())).abs() < 1e-12);
+        assert_eq!(&s[2..], &[0.3, 1.5, 0.0]);
+    }
+
+    #[test]
+    fn constant_torque_straight_line_is_exact_for_rk4() {
+        // Equal torques: v = v0 + a t, x = x0 + (v0 t + a t²/2) cos θ — a polynomial RK4 integrates exactly.
+        let a = PlantParams::default().acceleration([0.1, 0.1])[0];
+        let s = integrate([0.0, 0.0, 0.0, 1.0, 0.0], [0.1, 0.1], &NO_FAULT, 0.05, 100);
+        assert!((s[3] - (1.0 + a * 5.0)).abs() < 1e-12);
+        assert!((s[0] - (5.0 + 0.5 * a * 25.0)).abs() < 1e-10, "x = {}", s[0]);
+    }
+
+    /// Exact circle for constant `v`, `ω`: the position error of RK4 at `t = 10`.
+    fn circle_error(h: f64) -> f64 {
+        let (v, w, theta0) = (2.0, 0.8, 0.3);
+        let steps = (10.0 / h).round() as usize;
+        let s = integrate([0.0, 0.0, theta0, v, w], [0.0, 0.0], &NO_FAULT, h, steps);
+        let theta = theta0 + w * 10.0;
+        let x = v / w * (theta.sin() - theta0.sin());
+        let y = -v / w * (theta.cos() - theta0.cos());
+        assert!((s[2] - theta).abs() < 1e-12);
+        (s[0] - x).hypot(s[1] - y)
+    }
+
+    #[test]
+    fn rk4_converges_with_fourth_order_on_the_circle() {
+        let errors: Vec<f64> = [0.2, 0.1, 0.05, 0.025].iter().map(|&h| circle_error(h)).collect();
+        assert!(errors[3] < 1e-7, "{errors:?}");
+        for pair in errors.windows(2) {
+            let order = (pair[0] / pair[1]).log2();
+            assert!((order - 4.0).abs() < 0.15, "observed order {order}, errors {errors:?}");
+        }
+    }
+
+    #[test]
+    fn rk4_converges_with_fourth_order_under_the_time_varying_bias() {
+        // Zero commanded torque, bias b sin(w t) on both wheels from t = 0:
+        // v̇ = 2 b sin(w t) / (m r), so v(t) = v0 + 2b/(m r w) (1 − cos(w t)).
+        let fault =
+            FaultParams { enabled: true, onset: 0.0, loss: [0.0, 0.0], bias: [0.5, 0.5], frequency: 2.0, ramp: 0.0 };
+        let c = 2.0 * 0.5 / (2.0 * 0.05 * 2.0);
+        let exact_v = 1.0 + c * (1.0 - (2.0_f64 * 3.0).cos());
+        let exact_x = 3.0 + c * (3.0 - (2.0_f64 * 3.0).sin() / 2.0);
+        let err = |h: f64| {
+            let s = integrate([0.0, 0.0, 0.0, 1.0, 0.0], [0.0, 0.0], &fault, h, (3.0 / h).round() as usize);
+            assert!((s[3] - exact_v).abs() < 1e-6);
+            (s[0] - exact_x).abs()
+        };
+        let (e1, e2) = (err(0.1), err(0.05));
+        let order = (e1 / e2).log2();
+        assert!((order - 4.0).abs() < 0.3, "observed order {order} ({e1:e}, {e2:e})");
+    }
+
+    #[test]
+    fn step_count_rounds_duration_over_step() {
+        assert_eq!(SolverParams::default().steps(), 30_000);
+        assert_eq!(SolverParams { duration: 1.0, step: 0.3, ..Default::default() }.steps(), 3);
+    }
+}
