@@ -1,1 +1,25 @@
-fn main() {}
+//! `wmr`: batch experiments on fault-tolerant trajectory tracking of a differential-drive
+//! robot. A thin layer over the `wmr-runner` library: it parses arguments, calls the
+//! library, prints, and maps outcomes to exit codes.
+//!
+//! Exit codes: 0 success; 1 the output was written but some runs failed; 2 bad input or
+//! an I/O error (nothing half-written is left behind); 130 interrupted (finished runs
+//! are kept).
+
+mod cli;
+mod commands;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let args = cli::Cli::parse();
+    match commands::dispatch(args) {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("wmr: {err:#}");
+            ExitCode::from(2)
+        }
+    }
+}

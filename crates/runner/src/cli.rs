@@ -1,0 +1,94 @@
+//! Command-line arguments, declared with clap's derive API; the doc comments are the
+//! help text.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+/// Batch experiments on fault-tolerant trajectory tracking of a differential-drive robot:
+/// single runs, parameter sweeps on all cores, results as Parquet tables.
+#[derive(Debug, Parser)]
+#[command(name = "wmr", version, about, max_term_width = 100)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Simulate one scenario and print its metrics.
+    Run(RunArgs),
+    /// Expand a sweep file and run every scenario in parallel into a Parquet table.
+    Sweep(SweepArgs),
+    /// Show what a sweep file expands to and how long it will take, without running it.
+    Plan(PlanArgs),
+    /// List every scenario parameter with its default value.
+    Params,
+}
+
+/// Arguments of `wmr run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Controller preset: ismc, ismc-era, ismc-sta, fosmc-sta (or fosmc, fosmc-era).
+    #[arg(long)]
+    pub preset: Option<String>,
+    /// Reference trajectory: circle, eight or lemniscate.
+    #[arg(long)]
+    pub trajectory: Option<String>,
+    /// Scenario TOML file; keys it leaves out take their defaults.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Override one parameter, e.g. `--set surface.alpha=0.6 --set reaching.k1=[12,12]`
+    /// (applied after --config, --preset and --trajectory; see `wmr params`).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub set: Vec<String>,
+    /// Print one JSON object (metric names as keys, plus status) instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the time series of the run to this Parquet file.
+    #[arg(long, value_name = "FILE")]
+    pub trace: Option<PathBuf>,
+    /// Keep every K-th step in the trace.
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    pub trace_every: u64,
+}
+
+/// Arguments of `wmr sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// The sweep file (TOML), e.g. sweeps/alpha.toml.
+    pub spec: PathBuf,
+    /// Output folder [default: results/<name>].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Worker threads [default: one per core].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Replace an existing results table in the output folder.
+    #[arg(long)]
+    pub force: bool,
+    /// Refuse sweeps with more runs than this.
+    #[arg(long, value_name = "N", default_value_t = wmr_runner::sweep::DEFAULT_MAX_RUNS)]
+    pub max_runs: usize,
+}
+
+/// Arguments of `wmr plan`.
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// The sweep file (TOML).
+    pub spec: PathBuf,
+    /// How many of the first scenarios to show.
+    #[arg(long, value_name = "N", default_value_t = 5)]
+    pub show: usize,
+    /// Worker threads the time estimate assumes [default: one per core].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Refuse sweeps with more runs than this.
+    #[arg(long, value_name = "N", default_value_t = wmr_runner::sweep::DEFAULT_MAX_RUNS)]
+    pub max_runs: usize,
+}

@@ -1,0 +1,344 @@
+//! The Parquet boundary: one schema function for results tables, a writer that turns
+//! ordered rows into record batches and row groups as they arrive (memory stays bounded
+//! whatever the sweep's size), and the trace writer of `wmr run --trace`.
+//!
+//! Files are written under a `.partial` name and renamed into place when closed, so a
+//! reader never sees a half-written table.
+
+use std::collections::HashMap;
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use arrow_array::types::Int32Type;
+use arrow_array::{
+    ArrayRef, BooleanArray, DictionaryArray, Float64Array, RecordBatch, StringArray, UInt32Array, UInt64Array,
+};
+use arrow_schema::{DataType, Field, Schema, SchemaRef};
+use parquet::arrow::ArrowWriter;
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+use serde_json::Value;
+use wmr_model::METRICS;
+
+use crate::scenario::{FieldPath, Scenario};
+use crate::simulation::{RunRecord, Trace, TRACE_COLUMNS};
+
+/// Rows per record batch handed to the Parquet writer.
+const BATCH_ROWS: usize = 4096;
+/// Rows per Parquet row group.
+const ROW_GROUP_ROWS: usize = 16_384;
+
+/// The type of a parameter column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParamKind {
+    /// A number (`Float64`, null where unset).
+    Float,
+    /// A switch (`Boolean`).
+    Bool,
+    /// A name (dictionary-encoded `Utf8`).
+    Text,
+}
+
+/// A column holding one swept parameter (one element, for vectors).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ParamColumn {
+    /// Column name, for example `surface_alpha` or `reaching_k1_omega`.
+    pub name: String,
+    /// Scenario path, for example `reaching.k1`.
+    pub path: String,
+    /// Element of a vector parameter.
+    pub index: Option<usize>,
+    /// Column type.
+    pub kind: ParamKind,
+}
+
+/// Element names of a vector parameter, used as column suffixes.
+fn element_names(keys: &[String]) -> &'static [&'static str] {
+    match (keys[0].as_str(), keys.get(1).map(String::as_str)) {
+        ("initial", Some("pose")) => &["x", "y", "theta"],
+        ("fault", _) => &["right", "left"],
+        _ => &["v", "omega"],
+    }
+}
+
+/// The columns for the given scenario paths: vectors expand to one column per element;
+/// `preset` and `trajectory` are left out (they are always present).
+pub fn param_columns(paths: &[String]) -> Vec<ParamColumn> {
+    let defaults = Scenario::default().to_tree();
+    let mut out: Vec<ParamColumn> = Vec::new();
+    for path in paths {
+        if path == "preset" || path == "trajectory" {
+            continue;
+        }
+        let Ok(fp) = FieldPath::parse(path) else { continue };
+        let Some(leaf) = fp.keys.iter().try_fold(&defaults, |node, k| node.get(k)) else { continue };
+        let base = fp.keys.join("_");
+        let mut push = |name: String, index: Option<usize>, kind: ParamKind| {
+            if !out.iter().any(|c| c.name == name) {
+                out.push(ParamColumn { name, path: fp.keys.join("."), index, kind });
+            }
+        };
+        match leaf {
+            Value::Array(items) => {
+                let names = element_names(&fp.keys);
+                let indices: Vec<usize> = match fp.index {
+                    Some(i) => vec![i],
+                    None => (0..items.len()).collect(),
+                };
+                for i in indices {
+                    let suffix = names.get(i).map_or_else(|| i.to_string(), |s| s.to_string());
+                    push(format!("{base}_{suffix}"), Some(i), ParamKind::Float);
+                }
+            }
+            Value::Bool(_) => push(base, None, ParamKind::Bool),
+            Value::String(_) => push(base, None, ParamKind::Text),
+            _ => push(base, None, ParamKind::Float),
+        }
+    }
+    out
+}
+
+/// A parameter value of one row.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ParamValue {
+    /// For [`ParamKind::Float`].
+    Float(Option<f64>),
+    /// For [`ParamKind::Bool`].
+    Bool(Option<bool>),
+    /// For [`ParamKind::Text`].
+    Text(Option<String>),
+}
+
+impl ParamColumn {
+    /// This column's value in a scenario tree.
+    pub fn extract(&self, tree: &Value) -> ParamValue {
+        let mut node = Some(tree);
+        for k in self.path.split('.') {
+            node = node.and_then(|n| n.get(k));
+        }
+        if let Some(i) = self.index {
+            node = node.and_then(|n| n.get(i));
+        }
+        match self.kind {
+            ParamKind::Float => ParamValue::Float(node.and_then(Value::as_f64)),
+            ParamKind::Bool => ParamValue::Bool(node.and_then(Value::as_bool)),
+            ParamKind::Text => ParamValue::Text(node.and_then(Value::as_str).map(str::to_owned)),
+        }
+    }
+}
+
+/// One row of a results table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResultRow {
+    /// Global run index.
+    pub index: u64,
+    /// Run id (hash of the resolved scenario).
+    pub run_id: String,
+    /// Block name.
+    pub block: String,
+    /// Replicate of a random design.
+    pub replicate: u32,
+    /// Preset name.
+    pub preset: String,
+    /// Trajectory name.
+    pub trajectory: String,
+    /// Values of the parameter columns, in column order.
+    pub params: Vec<ParamValue>,
+    /// The run's outcome.
+    pub record: RunRecord,
+}
+
+fn dictionary() -> DataType {
+    DataType::Dictionary(Box::new(DataType::Int32), Box::new(DataType::Utf8))
+}
+
+/// The schema of a results table with the given parameter columns.
+pub fn results_schema(columns: &[ParamColumn], metadata: HashMap<String, String>) -> Schema {
+    let mut fields = vec![
+        Field::new("index", DataType::UInt64, false),
+        Field::new("run_id", DataType::Utf8, false),
+        Field::new("block", dictionary(), false),
+        Field::new("replicate", DataType::UInt32, false),
+        Field::new("preset", dictionary(), false),
+        Field::new("trajectory", dictionary(), false),
+    ];
+    for c in columns {
+        let t = match c.kind {
+            ParamKind::Float => DataType::Float64,
+            ParamKind::Bool => DataType::Boolean,
+            ParamKind::Text => dictionary(),
+        };
+        fields.push(Field::new(&c.name, t, true));
+    }
+    for m in METRICS {
+        fields.push(Field::new(m.name, DataType::Float64, true));
+    }
+    fields.push(Field::new("status", dictionary(), false));
+    fields.push(Field::new("message", DataType::Utf8, true));
+    fields.push(Field::new("end_time", DataType::Float64, false));
+    fields.push(Field::new("wall_time", DataType::Float64, false));
+    Schema::new_with_metadata(fields, metadata)
+}
+
+fn properties(metadata: &HashMap<String, String>) -> WriterProperties {
+    let kv = metadata.iter().map(|(k, v)| KeyValue::new(k.clone(), v.clone())).collect();
+    WriterProperties::builder()
+        .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).expect("valid zstd level")))
+        .set_max_row_group_row_count(Some(ROW_GROUP_ROWS))
+        .set_key_value_metadata(Some(kv))
+        .build()
+}
+
+fn partial_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".partial");
+    path.with_file_name(name)
+}
+
+/// Streams result rows into a Parquet file.
+pub struct ResultsWriter {
+    writer: ArrowWriter<File>,
+    schema: SchemaRef,
+    columns: Vec<ParamColumn>,
+    pending: Vec<ResultRow>,
+    path: PathBuf,
+    partial: PathBuf,
+    rows: u64,
+}
+
+impl ResultsWriter {
+    /// Creates `path` (as `path.partial` until [`finish`](Self::finish)) with the
+    /// given parameter columns; `metadata` goes into the Arrow schema and the file.
+    pub fn create(
+        path: &Path,
+        columns: Vec<ParamColumn>,
+        metadata: HashMap<String, String>,
+    ) -> Result<Self, parquet::errors::ParquetError> {
+        let partial = partial_path(path);
+        let file = File::create(&partial)?;
+        let props = properties(&metadata);
+        let schema = Arc::new(results_schema(&columns, metadata));
+        let writer = ArrowWriter::try_new(file, schema.clone(), Some(props))?;
+        Ok(Self { writer, schema, columns, pending: Vec::new(), path: path.to_owned(), partial, rows: 0 })
+    }
+
+    /// The table's schema.
+    pub fn schema(&self) -> SchemaRef {
+        self.schema.clone()
+    }
+
+    /// Adds one row; rows are written in the order given.
+    pub fn push(&mut self, row: ResultRow) -> Result<(), parquet::errors::ParquetError> {
+        self.pending.push(row);
+        if self.pending.len() >= BATCH_ROWS {
+            self.flush_batch()?;
+        }
+        Ok(())
+    }
+
+    /// Rows written so far.
+    pub fn rows(&self) -> u64 {
+        self.rows + self.pending.len() as u64
+    }
+
+    fn flush_batch(&mut self) -> Result<(), parquet::errors::ParquetError> {
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        let batch = rows_to_batch(&self.schema, &self.columns, &self.pending)?;
+        self.writer.write(&batch)?;
+        self.rows += self.pending.len() as u64;
+        self.pending.clear();
+        Ok(())
+    }
+
+    /// Writes the remaining rows, adds `metadata` to the file's key-value metadata,
+    /// closes the file and moves it into place. Returns the number of rows.
+    pub fn finish(mut self, metadata: &[(String, String)]) -> Result<u64, parquet::errors::ParquetError> {
+        self.flush_batch()?;
+        for (k, v) in metadata {
+            self.writer.append_key_value_metadata(KeyValue::new(k.clone(), v.clone()));
+        }
+        self.writer.close()?;
+        std::fs::rename(&self.partial, &self.path)?;
+        Ok(self.rows)
+    }
+}
+
+fn rows_to_batch(
+    schema: &SchemaRef,
+    columns: &[ParamColumn],
+    rows: &[ResultRow],
+) -> Result<RecordBatch, arrow_schema::ArrowError> {
+    let dict = |f: &dyn Fn(&ResultRow) -> &str| -> ArrayRef {
+        Arc::new(rows.iter().map(|r| f(r)).collect::<DictionaryArray<Int32Type>>())
+    };
+    let mut arrays: Vec<ArrayRef> = vec![
+        Arc::new(UInt64Array::from_iter_values(rows.iter().map(|r| r.index))),
+        Arc::new(StringArray::from_iter_values(rows.iter().map(|r| r.run_id.as_str()))),
+        dict(&|r| &r.block),
+        Arc::new(UInt32Array::from_iter_values(rows.iter().map(|r| r.replicate))),
+        dict(&|r| &r.preset),
+        dict(&|r| &r.trajectory),
+    ];
+    for (i, c) in columns.iter().enumerate() {
+        let array: ArrayRef = match c.kind {
+            ParamKind::Float => Arc::new(
+                rows.iter()
+                    .map(|r| match &r.params[i] {
+                        ParamValue::Float(v) => *v,
+                        _ => None,
+                    })
+                    .collect::<Float64Array>(),
+            ),
+            ParamKind::Bool => Arc::new(
+                rows.iter()
+                    .map(|r| match &r.params[i] {
+                        ParamValue::Bool(v) => *v,
+                        _ => None,
+                    })
+                    .collect::<BooleanArray>(),
+            ),
+            ParamKind::Text => Arc::new(
+                rows.iter()
+                    .map(|r| match &r.params[i] {
+                        ParamValue::Text(v) => v.as_deref(),
+                        _ => None,
+                    })
+                    .collect::<DictionaryArray<Int32Type>>(),
+            ),
+        };
+        arrays.push(array);
+    }
+    for k in 0..METRICS.len() {
+        arrays.push(Arc::new(
+            rows.iter().map(|r| r.record.metrics.as_ref().and_then(|m| m.values()[k])).collect::<Float64Array>(),
+        ));
+    }
+    arrays.push(dict(&|r| r.record.status.name()));
+    arrays.push(Arc::new(rows.iter().map(|r| r.record.message.as_deref()).collect::<StringArray>()));
+    arrays.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.record.end_time))));
+    arrays.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.record.wall_time))));
+    RecordBatch::try_new(schema.clone(), arrays)
+}
+
+/// Writes a trace (one row per kept step, all `Float64`) to `path`.
+pub fn write_trace(
+    path: &Path,
+    trace: &Trace,
+    metadata: HashMap<String, String>,
+) -> Result<(), parquet::errors::ParquetError> {
+    let fields: Vec<Field> = TRACE_COLUMNS.iter().map(|n| Field::new(*n, DataType::Float64, false)).collect();
+    let props = properties(&metadata);
+    let schema = Arc::new(Schema::new_with_metadata(fields, metadata));
+    let arrays: Vec<ArrayRef> =
+        trace.columns.iter().map(|c| Arc::new(Float64Array::from(c.clone())) as ArrayRef).collect();
+    let partial = partial_path(path);
+    let mut writer = ArrowWriter::try_new(File::create(&partial)?, schema.clone(), Some(props))?;
+    writer.write(&RecordBatch::try_new(schema, arrays)?)?;
+    writer.close()?;
+    std::fs::rename(&partial, path)?;
+    Ok(())
+}

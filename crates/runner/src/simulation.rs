@@ -1,0 +1,185 @@
+//! One run of a scenario: the glue between [`Scenario`], the controller and the
+//! model's stepping loop, with the run's outcome turned into a [`RunRecord`] (a
+//! diverging or panicking simulation is a record with a status, never an error).
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::time::Instant;
+
+use wmr_controller::{ControllerBuffers, SmcController};
+use wmr_model::{simulate as step_loop, Metrics, NoProbe, Probe, StepSample, Termination};
+
+use crate::scenario::Scenario;
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Status {
+    /// Completed all steps.
+    Ok,
+    /// Left the finite numbers or the divergence bound.
+    Diverged,
+    /// Could not be run (invalid scenario or an internal error).
+    Failed,
+}
+
+impl Status {
+    /// Every status, in a stable order.
+    pub const ALL: [Status; 3] = [Status::Ok, Status::Diverged, Status::Failed];
+
+    /// The name used in tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::Diverged => "diverged",
+            Status::Failed => "failed",
+        }
+    }
+}
+
+/// The result of one run: one row of a results table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunRecord {
+    /// How the run ended.
+    pub status: Status,
+    /// Why it diverged or failed.
+    pub message: Option<String>,
+    /// Simulated time reached, s (the duration for completed runs).
+    pub end_time: f64,
+    /// The metrics; `None` unless the run completed.
+    pub metrics: Option<Metrics>,
+    /// Wall-clock time of the run, s.
+    pub wall_time: f64,
+}
+
+impl RunRecord {
+    /// A record for a run that could not start.
+    pub fn failed(message: String) -> Self {
+        Self { status: Status::Failed, message: Some(message), end_time: 0.0, metrics: None, wall_time: 0.0 }
+    }
+}
+
+/// Buffers reused from run to run on one thread.
+#[derive(Debug, Default)]
+pub struct Workspace {
+    buffers: ControllerBuffers,
+}
+
+/// Runs `scenario` (already validated) and records the outcome.
+pub fn simulate(scenario: &Scenario, workspace: &mut Workspace) -> RunRecord {
+    simulate_with_probe(scenario, workspace, &mut NoProbe)
+}
+
+/// Runs `scenario` with a probe that sees every step (for traces).
+pub fn simulate_with_probe<P: Probe>(scenario: &Scenario, workspace: &mut Workspace, probe: &mut P) -> RunRecord {
+    let start = Instant::now();
+    let experiment = scenario.experiment();
+    let buffers = std::mem::take(&mut workspace.buffers);
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        let mut law = SmcController::new(scenario.preset, &scenario.controller(), &experiment, buffers);
+        let outcome = step_loop(&experiment, &mut law, probe);
+        (outcome, law.into_buffers())
+    }));
+    let wall_time = start.elapsed().as_secs_f64();
+    match result {
+        Ok((outcome, buffers)) => {
+            workspace.buffers = buffers;
+            let end_time = outcome.steps as f64 * experiment.solver.step;
+            match outcome.termination {
+                Termination::Completed => {
+                    RunRecord { status: Status::Ok, message: None, end_time, metrics: Some(outcome.metrics), wall_time }
+                }
+                Termination::Diverged { time, reason } => RunRecord {
+                    status: Status::Diverged,
+                    message: Some(format!("diverged at t = {time} s: {reason}")),
+                    end_time,
+                    metrics: None,
+                    wall_time,
+                },
+            }
+        }
+        Err(panic) => {
+            let what = panic
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "unknown panic".into());
+            RunRecord { wall_time, ..RunRecord::failed(format!("internal error: {what}")) }
+        }
+    }
+}
+
+/// Column names of a trace, in the order of [`Trace::row`].
+pub const TRACE_COLUMNS: [&str; 27] = [
+    "t", "x", "y", "theta", "x_r", "y_r", "theta_r", "v", "omega", "v_r", "omega_r", "v_c", "omega_c", "e_v",
+    "e_omega", "s_v", "s_omega", "tau_right", "tau_left", "tau_f_right", "tau_f_left", "phi_v", "phi_omega",
+    "phi_hat_v", "phi_hat_omega", "e_x", "e_y",
+];
+
+/// A probe that keeps every `every`-th step as a row of [`TRACE_COLUMNS`].
+#[derive(Debug, Clone)]
+pub struct Trace {
+    every: usize,
+    /// One vector per column of [`TRACE_COLUMNS`].
+    pub columns: Vec<Vec<f64>>,
+}
+
+impl Trace {
+    /// A trace keeping one step in `every` (at least 1).
+    pub fn new(every: usize) -> Self {
+        Self { every: every.max(1), columns: vec![Vec::new(); TRACE_COLUMNS.len()] }
+    }
+
+    /// Number of rows kept.
+    pub fn len(&self) -> usize {
+        self.columns[0].len()
+    }
+
+    /// True when no row was kept.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn row(s: &StepSample) -> [f64; 27] {
+        let m = &s.measurement;
+        let c = &s.command;
+        let r = &m.reference;
+        [
+            m.t,
+            m.pose[0],
+            m.pose[1],
+            m.pose[2],
+            r.x,
+            r.y,
+            r.theta,
+            m.velocity[0],
+            m.velocity[1],
+            r.v,
+            r.omega,
+            c.velocity_command[0],
+            c.velocity_command[1],
+            c.velocity_command[0] - m.velocity[0],
+            c.velocity_command[1] - m.velocity[1],
+            c.surface[0],
+            c.surface[1],
+            s.applied[0],
+            s.applied[1],
+            s.delivered[0],
+            s.delivered[1],
+            s.fault[0],
+            s.fault[1],
+            c.fault_estimate[0],
+            c.fault_estimate[1],
+            r.x - m.pose[0],
+            r.y - m.pose[1],
+        ]
+    }
+}
+
+impl Probe for Trace {
+    fn record(&mut self, s: &StepSample) {
+        if s.measurement.n % self.every == 0 {
+            for (col, v) in self.columns.iter_mut().zip(Self::row(s)) {
+                col.push(v);
+            }
+        }
+    }
+}

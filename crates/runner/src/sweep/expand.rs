@@ -1,0 +1,772 @@
+//! Resolution of a [`SpecFile`] into a [`Sweep`]: axis generators become value lists,
+//! random designs become unit-cube points, the run count is checked against the cap
+//! before anything is allocated, and every expanded scenario is validated.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+use serde_json::Value;
+use toml::Spanned;
+
+use super::design::{linspace, logspace, stepped_range, unit_points, DesignKind, Distribution};
+use super::spec::{BlockSpec, Entries, RandomSpec, SpecFile};
+use crate::scenario::{self, set_path, toml_to_json, FieldPath, Scenario, ScenarioError};
+
+/// The default cap on the number of runs of one sweep.
+pub const DEFAULT_MAX_RUNS: usize = 10_000_000;
+
+/// Generator keys that mark a table as an axis rather than a nested key.
+const GENERATORS: [&str; 4] = ["linspace", "logspace", "range", "values"];
+/// Distribution keys of random axes.
+const DISTRIBUTIONS: [&str; 4] = ["uniform", "log-uniform", "int-uniform", "choice"];
+
+/// An error in a sweep file, located as precisely as possible.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpecError {
+    /// The sweep file.
+    pub file: PathBuf,
+    /// 1-based line, when known.
+    pub line: Option<usize>,
+    /// The block's name, when the error is inside one.
+    pub block: Option<String>,
+    /// The axis (parameter path), when the error concerns one.
+    pub axis: Option<String>,
+    /// The offending value, when there is one.
+    pub value: Option<String>,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl fmt::Display for SpecError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some(line) = self.line {
+            write!(f, ":{line}")?;
+        }
+        write!(f, ":")?;
+        let mut context = Vec::new();
+        if let Some(b) = &self.block {
+            context.push(format!("block `{b}`"));
+        }
+        if let Some(a) = &self.axis {
+            context.push(format!("axis `{a}`"));
+        }
+        if let Some(v) = &self.value {
+            context.push(format!("value {v}"));
+        }
+        if !context.is_empty() {
+            write!(f, " {}:", context.join(", "))?;
+        }
+        write!(f, " {}", self.message)
+    }
+}
+
+impl std::error::Error for SpecError {}
+
+/// One column of a grid axis: a parameter path and its values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AxisColumn {
+    /// Parameter path, for example `surface.alpha`.
+    pub path: String,
+    /// The values, in order.
+    pub values: Vec<Value>,
+    /// Line of the axis in the sweep file.
+    pub line: usize,
+}
+
+/// A grid axis: one column, or several linked columns of equal length (a `zip` group).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    /// The linked columns.
+    pub columns: Vec<AxisColumn>,
+}
+
+impl Axis {
+    /// Number of values.
+    pub fn len(&self) -> usize {
+        self.columns[0].values.len()
+    }
+
+    /// Always false: empty axes are rejected.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// A sampled parameter of a random design.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RandomAxis {
+    /// Parameter path.
+    pub path: String,
+    /// Its distribution over the unit coordinate.
+    pub distribution: Distribution,
+    /// The options of a `choice` distribution.
+    pub choices: Vec<Value>,
+    /// Line of the axis in the sweep file.
+    pub line: usize,
+}
+
+/// A seeded random design.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RandomBlock {
+    /// How points are drawn.
+    pub design: DesignKind,
+    /// Points per replicate.
+    pub samples: usize,
+    /// Seed of the first replicate.
+    pub seed: u64,
+    /// Number of replicates.
+    pub replicates: usize,
+    /// Sampled parameters.
+    pub axes: Vec<RandomAxis>,
+    /// Unit-cube points per replicate, row-major (`samples × axes`).
+    points: Vec<Vec<f64>>,
+}
+
+/// How a block's runs are generated.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BlockKind {
+    /// Grid axes only (an empty grid is one run).
+    Grid,
+    /// A random design, crossed with the grid axes when there are any.
+    Random(RandomBlock),
+}
+
+/// One block of a sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Block {
+    /// Name, recorded in the `block` column.
+    pub name: String,
+    /// Line of the block header.
+    pub line: usize,
+    /// Values fixed in this block, with their lines.
+    pub set: Vec<(String, Value, usize)>,
+    /// Grid axes, first varying slowest.
+    pub axes: Vec<Axis>,
+    /// Grid only, or a random design too.
+    pub kind: BlockKind,
+    /// Number of runs.
+    pub runs: usize,
+    tree: Value,
+}
+
+/// The resolved parameters of one run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    /// Global run index.
+    pub index: usize,
+    /// Block index.
+    pub block: usize,
+    /// Replicate of a random design (0 otherwise).
+    pub replicate: u32,
+    /// Grid and random overrides, applied on top of the block's tree.
+    pub overrides: Vec<(String, Value)>,
+}
+
+/// A validated sweep: blocks of runs with stable indices `0..len()`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sweep {
+    /// Name of the sweep.
+    pub name: String,
+    /// Description from the file.
+    pub description: String,
+    /// The file it came from.
+    pub path: PathBuf,
+    /// The file's text, for the manifest.
+    pub text: String,
+    /// The blocks.
+    pub blocks: Vec<Block>,
+    /// `[base]` values with their lines.
+    pub base: Vec<(String, Value, usize)>,
+    starts: Vec<usize>,
+    total: usize,
+}
+
+/// Error context while resolving one part of the file.
+struct Ctx<'a> {
+    file: &'a Path,
+    text: &'a str,
+    block: Option<String>,
+}
+
+impl Ctx<'_> {
+    fn line(&self, offset: usize) -> usize {
+        self.text[..offset.min(self.text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+    }
+
+    fn err(&self, offset: Option<usize>, axis: Option<&str>, value: Option<String>, message: impl Into<String>) -> SpecError {
+        SpecError {
+            file: self.file.to_owned(),
+            line: offset.map(|o| self.line(o)),
+            block: self.block.clone(),
+            axis: axis.map(str::to_owned),
+            value,
+            message: message.into(),
+        }
+    }
+}
+
+/// Flattens nested tables of dotted keys into `(path, value, offset)` entries; tables
+/// made only of `stop_keys` are leaves (axis generators or distributions).
+fn flatten(entries: &Entries, stop_keys: &[&str]) -> Vec<(String, toml::Value, usize)> {
+    fn walk(prefix: &str, v: &toml::Value, offset: usize, stop: &[&str], out: &mut Vec<(String, toml::Value, usize)>) {
+        match v {
+            toml::Value::Table(t) if !t.is_empty() && !t.keys().all(|k| stop.contains(&k.as_str())) => {
+                for (k, child) in t {
+                    walk(&format!("{prefix}.{k}"), child, offset, stop, out);
+                }
+            }
+            leaf => out.push((prefix.to_owned(), leaf.clone(), offset)),
+        }
+    }
+    let mut out = Vec::new();
+    for (k, v) in entries {
+        walk(k, v.get_ref(), v.span().start, stop_keys, &mut out);
+    }
+    out
+}
+
+fn show(v: &toml::Value) -> String {
+    v.to_string()
+}
+
+fn number(v: &toml::Value) -> Option<f64> {
+    match v {
+        toml::Value::Float(f) => Some(*f),
+        toml::Value::Integer(i) => Some(*i as f64),
+        _ => None,
+    }
+}
+
+fn numbers<const N: usize>(v: &toml::Value) -> Option<[f64; N]> {
+    let a = v.as_array()?;
+    if a.len() != N {
+        return None;
+    }
+    let mut out = [0.0; N];
+    for (o, x) in out.iter_mut().zip(a) {
+        *o = number(x)?;
+    }
+    Some(out)
+}
+
+/// Checks that `path` names a scenario parameter.
+fn check_path(ctx: &Ctx, path: &str, offset: usize) -> Result<(), SpecError> {
+    let mut tree = Scenario::default().to_tree();
+    let probe = FieldPath::parse(path).map_err(|e| ctx.err(Some(offset), Some(path), None, e.to_string()))?;
+    let mut node = &mut tree;
+    for key in &probe.keys {
+        match node.get_mut(key) {
+            Some(child) => node = child,
+            None => {
+                // Let set_path produce the message that lists the known keys.
+                let e = set_path(&mut Scenario::default().to_tree(), path, Value::Null).unwrap_err();
+                return Err(ctx.err(Some(offset), Some(path), None, e.to_string()));
+            }
+        }
+    }
+    if node.is_object() {
+        let e = set_path(&mut Scenario::default().to_tree(), path, Value::Null).unwrap_err();
+        return Err(ctx.err(Some(offset), Some(path), None, e.to_string()));
+    }
+    Ok(())
+}
+
+/// The number of values an axis spec will produce, computed without generating them.
+fn axis_len(ctx: &Ctx, path: &str, v: &toml::Value, offset: usize) -> Result<usize, SpecError> {
+    let err = |msg: String| ctx.err(Some(offset), Some(path), Some(show(v)), msg);
+    match v {
+        toml::Value::Array(a) if a.is_empty() => Err(err("an axis needs at least one value".into())),
+        toml::Value::Array(a) => Ok(a.len()),
+        toml::Value::Table(t) if t.len() == 1 => {
+            let (kind, args) = t.iter().next().expect("one entry");
+            match kind.as_str() {
+                "values" => axis_len(ctx, path, args, offset),
+                "linspace" | "logspace" => {
+                    let [_, _, count] = numbers::<3>(args)
+                        .ok_or_else(|| err(format!("`{kind}` takes [start, stop, count]")))?;
+                    if count.fract() != 0.0 || count < 2.0 {
+                        return Err(err(format!("`{kind}` count must be an integer ≥ 2, got {count}")));
+                    }
+                    Ok(count as usize)
+                }
+                "range" => {
+                    let [start, stop, step] =
+                        numbers::<3>(args).ok_or_else(|| err("`range` takes [start, stop, step]".into()))?;
+                    if !(step.is_finite() && step != 0.0 && start.is_finite() && stop.is_finite()) {
+                        return Err(err("`range` needs finite start and stop and a non-zero step".into()));
+                    }
+                    let n = ((stop - start) / step + 1e-9).floor() + 1.0;
+                    if n < 1.0 {
+                        return Err(err(format!("`range` step {step} does not lead from {start} to {stop}")));
+                    }
+                    Ok(if n > usize::MAX as f64 { usize::MAX } else { n as usize })
+                }
+                other => Err(err(format!(
+                    "unknown axis generator `{other}` (expected a list or one of: {})",
+                    GENERATORS.join(", ")
+                ))),
+            }
+        }
+        _ => Err(err("an axis is a list of values or a table `{ linspace | logspace | range | values = [...] }`".into())),
+    }
+}
+
+/// The values of an axis spec whose length was checked by [`axis_len`].
+fn axis_values(ctx: &Ctx, path: &str, v: &toml::Value, offset: usize) -> Result<Vec<Value>, SpecError> {
+    let err = |msg: String| ctx.err(Some(offset), Some(path), Some(show(v)), msg);
+    let floats = |xs: Vec<f64>| xs.into_iter().map(Value::from).collect();
+    match v {
+        toml::Value::Array(a) => Ok(a.iter().map(toml_to_json).collect()),
+        toml::Value::Table(t) => {
+            let (kind, args) = t.iter().next().expect("checked by axis_len");
+            let [a, b, c] = numbers::<3>(args).unwrap_or_default();
+            match kind.as_str() {
+                "values" => axis_values(ctx, path, args, offset),
+                "linspace" => linspace(a, b, c as usize).map(floats).map_err(|e| err(e.to_string())),
+                "logspace" => logspace(a, b, c as usize).map(floats).map_err(|e| err(e.to_string())),
+                _ => stepped_range(a, b, c, usize::MAX).map(floats).map_err(|e| err(e.to_string())),
+            }
+        }
+        _ => unreachable!("checked by axis_len"),
+    }
+}
+
+fn random_axis(ctx: &Ctx, path: &str, v: &toml::Value, offset: usize) -> Result<RandomAxis, SpecError> {
+    let err = |msg: String| ctx.err(Some(offset), Some(path), Some(show(v)), msg);
+    let expected = || {
+        err(format!(
+            "a random axis is a table with one of: {} (for example {{ uniform = [1, 20] }})",
+            DISTRIBUTIONS.join(", ")
+        ))
+    };
+    let t = v.as_table().filter(|t| t.len() == 1).ok_or_else(expected)?;
+    let (kind, args) = t.iter().next().expect("one entry");
+    let pair = || numbers::<2>(args).ok_or_else(|| err(format!("`{kind}` takes [low, high]")));
+    let (distribution, choices) = match kind.as_str() {
+        "uniform" => {
+            let [low, high] = pair()?;
+            (Distribution::Uniform { low, high }, vec![])
+        }
+        "log-uniform" => {
+            let [low, high] = pair()?;
+            (Distribution::LogUniform { low, high }, vec![])
+        }
+        "int-uniform" => {
+            let [low, high] = pair()?;
+            if low.fract() != 0.0 || high.fract() != 0.0 {
+                return Err(err("`int-uniform` takes integer bounds".into()));
+            }
+            (Distribution::IntUniform { low: low as i64, high: high as i64 }, vec![])
+        }
+        "choice" => {
+            let options: Vec<Value> = args
+                .as_array()
+                .ok_or_else(|| err("`choice` takes a list of options".into()))?
+                .iter()
+                .map(toml_to_json)
+                .collect();
+            (Distribution::Choice { count: options.len() }, options)
+        }
+        _ => return Err(expected()),
+    };
+    distribution.validate().map_err(|e| err(e.to_string()))?;
+    Ok(RandomAxis { path: path.to_owned(), distribution, choices, line: ctx.line(offset) })
+}
+
+impl RandomAxis {
+    fn value(&self, u: f64) -> Value {
+        let x = self.distribution.map_unit(u);
+        match self.distribution {
+            Distribution::Choice { .. } => self.choices[x as usize].clone(),
+            Distribution::IntUniform { .. } => Value::from(x as i64),
+            _ => Value::from(x),
+        }
+    }
+}
+
+fn nonnegative(ctx: &Ctx, what: &str, v: &Spanned<i64>) -> Result<u64, SpecError> {
+    u64::try_from(*v.get_ref()).map_err(|_| {
+        ctx.err(Some(v.span().start), None, Some(v.get_ref().to_string()), format!("`{what}` must be ≥ 0"))
+    })
+}
+
+/// Resolved fixed values `(path, value, line)` of a `[base]` or `set` table.
+fn fixed(ctx: &Ctx, entries: &Entries) -> Result<Vec<(String, Value, usize)>, SpecError> {
+    flatten(entries, &[])
+        .into_iter()
+        .map(|(path, v, offset)| {
+            check_path(ctx, &path, offset)?;
+            Ok((path, toml_to_json(&v), ctx.line(offset)))
+        })
+        .collect()
+}
+
+fn apply_fixed(ctx: &Ctx, tree: &mut Value, values: &[(String, Value, usize)]) -> Result<(), SpecError> {
+    for (path, value, line) in values {
+        set_path(tree, path, value.clone()).map_err(|e| SpecError {
+            line: Some(*line),
+            value: Some(value.to_string()),
+            ..ctx.err(None, Some(path), None, e.to_string())
+        })?;
+    }
+    Ok(())
+}
+
+struct Parts<'a> {
+    name: Option<String>,
+    offset: usize,
+    set: &'a Entries,
+    grid: &'a Entries,
+    zip: &'a [Entries],
+    random: Option<&'a RandomSpec>,
+}
+
+impl Sweep {
+    /// Reads, resolves and validates the sweep file at `path`.
+    pub fn load(path: &Path, max_runs: usize) -> Result<Self, SpecError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SpecError {
+            file: path.to_owned(),
+            line: None,
+            block: None,
+            axis: None,
+            value: None,
+            message: format!("cannot read the sweep file: {e}"),
+        })?;
+        Self::parse(path, &text, max_runs)
+    }
+
+    /// Resolves and validates sweep text; `path` is used in messages only.
+    pub fn parse(path: &Path, text: &str, max_runs: usize) -> Result<Self, SpecError> {
+        let mut ctx = Ctx { file: path, text, block: None };
+        let file: SpecFile = toml::from_str(text).map_err(|e| {
+            let offset = e.span().map(|s| s.start);
+            ctx.err(offset, None, None, e.message().trim_end().to_owned())
+        })?;
+        let name = file.name.get_ref().clone();
+        if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
+            return Err(ctx.err(
+                Some(file.name.span().start),
+                None,
+                Some(format!("{name:?}")),
+                "`name` is the output folder: letters, digits, `-` and `_` only",
+            ));
+        }
+        let base = fixed(&ctx, &file.base)?;
+        let mut base_tree = Scenario::default().to_tree();
+        apply_fixed(&ctx, &mut base_tree, &base)?;
+
+        let top_level = !file.set.is_empty() || !file.grid.is_empty() || !file.zip.is_empty() || file.random.is_some();
+        if top_level && !file.blocks.is_empty() {
+            return Err(ctx.err(
+                None,
+                None,
+                None,
+                "use either top-level `set`/`grid`/`zip`/`random` (one block) or `[[block]]` tables, not both",
+            ));
+        }
+        let parts: Vec<Parts> = if file.blocks.is_empty() {
+            vec![Parts {
+                name: Some("main".into()),
+                offset: 0,
+                set: &file.set,
+                grid: &file.grid,
+                zip: &file.zip,
+                random: file.random.as_ref(),
+            }]
+        } else {
+            file.blocks
+                .iter()
+                .map(|b| {
+                    let spec: &BlockSpec = b.get_ref();
+                    Parts {
+                        name: spec.name.clone(),
+                        offset: b.span().start,
+                        set: &spec.set,
+                        grid: &spec.grid,
+                        zip: &spec.zip,
+                        random: spec.random.as_ref(),
+                    }
+                })
+                .collect()
+        };
+
+        // First pass: sizes only, so an oversized sweep is refused before allocation.
+        let mut total: usize = 0;
+        let mut sizes = Vec::with_capacity(parts.len());
+        for (i, p) in parts.iter().enumerate() {
+            ctx.block = Some(p.name.clone().unwrap_or_else(|| format!("block-{i}")));
+            let mut runs: usize = 1;
+            for (path, v, offset) in flatten(p.grid, &GENERATORS) {
+                check_path(&ctx, &path, offset)?;
+                runs = runs.saturating_mul(axis_len(&ctx, &path, &v, offset)?);
+            }
+            for group in p.zip {
+                let mut len = None;
+                for (path, v, offset) in flatten(group, &GENERATORS) {
+                    check_path(&ctx, &path, offset)?;
+                    let n = axis_len(&ctx, &path, &v, offset)?;
+                    match len {
+                        None => len = Some(n),
+                        Some(m) if m != n => {
+                            return Err(ctx.err(
+                                Some(offset),
+                                Some(&path),
+                                Some(show(&v)),
+                                format!("the axes of a `zip` group need equal lengths: this one has {n}, the first has {m}"),
+                            ));
+                        }
+                        Some(_) => {}
+                    }
+                }
+                runs = runs.saturating_mul(len.unwrap_or(1));
+            }
+            if let Some(r) = p.random {
+                let samples = nonnegative(&ctx, "samples", &r.samples)?;
+                let replicates = r.replicates.as_ref().map_or(Ok(1), |v| nonnegative(&ctx, "replicates", v))?;
+                if samples == 0 || replicates == 0 {
+                    return Err(ctx.err(
+                        Some(r.samples.span().start),
+                        None,
+                        None,
+                        "`samples` and `replicates` must be at least 1",
+                    ));
+                }
+                runs = runs.saturating_mul(usize::try_from(samples.saturating_mul(replicates)).unwrap_or(usize::MAX));
+            }
+            sizes.push(runs);
+            total = total.saturating_add(runs);
+        }
+        ctx.block = None;
+        if total > max_runs {
+            return Err(ctx.err(
+                None,
+                None,
+                None,
+                format!(
+                    "the sweep expands to {} runs, above the cap of {max_runs}; raise it with --max-runs if that is intended",
+                    if total == usize::MAX { "more than 1.8e19".to_string() } else { total.to_string() }
+                ),
+            ));
+        }
+
+        // Second pass: generate values and designs.
+        let mut blocks = Vec::with_capacity(parts.len());
+        for (i, (p, runs)) in parts.iter().zip(sizes).enumerate() {
+            let name = p.name.clone().unwrap_or_else(|| format!("block-{i}"));
+            ctx.block = Some(name.clone());
+            let set = fixed(&ctx, p.set)?;
+            let mut tree = base_tree.clone();
+            apply_fixed(&ctx, &mut tree, &set)?;
+            let mut axes = Vec::new();
+            for (path, v, offset) in flatten(p.grid, &GENERATORS) {
+                let values = axis_values(&ctx, &path, &v, offset)?;
+                axes.push(Axis { columns: vec![AxisColumn { path, values, line: ctx.line(offset) }] });
+            }
+            for group in p.zip {
+                let columns = flatten(group, &GENERATORS)
+                    .into_iter()
+                    .map(|(path, v, offset)| {
+                        let values = axis_values(&ctx, &path, &v, offset)?;
+                        Ok(AxisColumn { path, values, line: ctx.line(offset) })
+                    })
+                    .collect::<Result<Vec<_>, SpecError>>()?;
+                if !columns.is_empty() {
+                    axes.push(Axis { columns });
+                }
+            }
+            let kind = match p.random {
+                None => BlockKind::Grid,
+                Some(r) => BlockKind::Random(Self::random_block(&ctx, r, max_runs)?),
+            };
+            blocks.push(Block { name, line: ctx.line(p.offset), set, axes, kind, runs, tree });
+        }
+        ctx.block = None;
+        let mut starts = Vec::with_capacity(blocks.len());
+        let mut acc = 0;
+        for b in &blocks {
+            starts.push(acc);
+            acc += b.runs;
+        }
+        let sweep = Sweep {
+            name,
+            description: file.description.clone(),
+            path: path.to_owned(),
+            text: text.to_owned(),
+            blocks,
+            base,
+            starts,
+            total,
+        };
+        sweep.validate_all()?;
+        Ok(sweep)
+    }
+
+    fn random_block(ctx: &Ctx, r: &RandomSpec, max_runs: usize) -> Result<RandomBlock, SpecError> {
+        let design = match r.design.get_ref().as_str() {
+            "random" => DesignKind::Random,
+            "lhs" => DesignKind::LatinHypercube,
+            "sobol" => DesignKind::Sobol,
+            other => {
+                return Err(ctx.err(
+                    Some(r.design.span().start),
+                    None,
+                    Some(format!("{other:?}")),
+                    "`design` is one of: random, lhs, sobol",
+                ));
+            }
+        };
+        let samples = nonnegative(ctx, "samples", &r.samples)? as usize;
+        let replicates = r.replicates.as_ref().map_or(Ok(1), |v| nonnegative(ctx, "replicates", v))? as usize;
+        let seed = r.seed.as_ref().map_or(Ok(0), |v| nonnegative(ctx, "seed", v))?;
+        let mut axes = Vec::new();
+        for (path, v, offset) in flatten(&r.axes, &DISTRIBUTIONS) {
+            check_path(ctx, &path, offset)?;
+            axes.push(random_axis(ctx, &path, &v, offset)?);
+        }
+        if axes.is_empty() {
+            return Err(ctx.err(Some(r.samples.span().start), None, None, "a random design needs at least one axis"));
+        }
+        let points = (0..replicates as u64)
+            .map(|k| {
+                unit_points(design, samples, axes.len(), seed.wrapping_add(k), max_runs.saturating_mul(axes.len()))
+                    .map_err(|e| ctx.err(Some(r.design.span().start), None, None, e.to_string()))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(RandomBlock { design, samples, seed, replicates, axes, points })
+    }
+
+    /// Number of runs.
+    pub fn len(&self) -> usize {
+        self.total
+    }
+
+    /// True for a sweep without runs (never produced by [`Sweep::parse`]).
+    pub fn is_empty(&self) -> bool {
+        self.total == 0
+    }
+
+    /// Index of the first run of block `b`.
+    pub fn block_start(&self, b: usize) -> usize {
+        self.starts[b]
+    }
+
+    /// The parameters of run `index` (`index < len()`).
+    pub fn point(&self, index: usize) -> Point {
+        let b = self.starts.partition_point(|&s| s <= index) - 1;
+        let block = &self.blocks[b];
+        let mut j = index - self.starts[b];
+        let mut overrides = Vec::new();
+        let mut replicate = 0;
+        let random = match &block.kind {
+            BlockKind::Random(r) => {
+                let sample = j % r.samples;
+                j /= r.samples;
+                replicate = j % r.replicates;
+                j /= r.replicates;
+                Some((r, sample))
+            }
+            BlockKind::Grid => None,
+        };
+        let mut picks = vec![0; block.axes.len()];
+        for (k, axis) in block.axes.iter().enumerate().rev() {
+            picks[k] = j % axis.len();
+            j /= axis.len();
+        }
+        for (axis, &pick) in block.axes.iter().zip(&picks) {
+            for c in &axis.columns {
+                overrides.push((c.path.clone(), c.values[pick].clone()));
+            }
+        }
+        if let Some((r, sample)) = random {
+            let dims = r.axes.len();
+            let u = &r.points[replicate][sample * dims..(sample + 1) * dims];
+            for (axis, &ui) in r.axes.iter().zip(u) {
+                overrides.push((axis.path.clone(), axis.value(ui)));
+            }
+        }
+        Point { index, block: b, replicate: replicate as u32, overrides }
+    }
+
+    /// The resolved scenario of run `index`.
+    pub fn scenario(&self, index: usize) -> Result<Scenario, ScenarioError> {
+        let point = self.point(index);
+        scenario::build(Some(&self.blocks[point.block].tree), &point.overrides)
+    }
+
+    /// Every parameter path that varies within or between blocks (grid, zip, random
+    /// and block `set` keys), in order of first appearance.
+    pub fn varied_paths(&self) -> Vec<String> {
+        let mut out: Vec<String> = Vec::new();
+        let mut add = |p: &str| {
+            if !out.iter().any(|q| q == p) {
+                out.push(p.to_owned());
+            }
+        };
+        for b in &self.blocks {
+            b.set.iter().for_each(|(p, _, _)| add(p));
+            b.axes.iter().flat_map(|a| &a.columns).for_each(|c| add(&c.path));
+            if let BlockKind::Random(r) = &b.kind {
+                r.axes.iter().for_each(|a| add(&a.path));
+            }
+        }
+        out
+    }
+
+    /// Builds every scenario (in parallel) and reports the first invalid one, naming
+    /// the axis and value responsible where one is.
+    fn validate_all(&self) -> Result<(), SpecError> {
+        let first_bad = (0..self.total).into_par_iter().find_first(|&i| self.scenario(i).is_err());
+        let Some(index) = first_bad else { return Ok(()) };
+        let err = self.scenario(index).expect_err("found above");
+        let point = self.point(index);
+        let block = &self.blocks[point.block];
+        let offending: Vec<String> = match &err {
+            ScenarioError::OutOfRange(list) => list.iter().map(|v| v.path.clone()).collect(),
+            ScenarioError::UnknownKey { path, .. }
+            | ScenarioError::BadPath { path, .. }
+            | ScenarioError::WrongType { path, .. } => vec![path.clone()],
+        };
+        let matches = |axis_path: &str| {
+            offending.iter().any(|p| {
+                p == axis_path
+                    || p.strip_prefix(axis_path).is_some_and(|rest| rest.starts_with('['))
+                    || axis_path.strip_prefix(p.as_str()).is_some_and(|rest| rest.starts_with('['))
+            })
+        };
+        let mut located = SpecError {
+            file: self.path.clone(),
+            line: Some(block.line),
+            block: Some(block.name.clone()),
+            axis: None,
+            value: None,
+            message: format!("run {index}: {err}"),
+        };
+        let lines = block
+            .axes
+            .iter()
+            .flat_map(|a| a.columns.iter().map(|c| (c.path.as_str(), c.line)))
+            .chain(match &block.kind {
+                BlockKind::Random(r) => r.axes.iter().map(|a| (a.path.as_str(), a.line)).collect::<Vec<_>>(),
+                BlockKind::Grid => vec![],
+            })
+            .chain(block.set.iter().map(|(p, _, l)| (p.as_str(), *l)))
+            .chain(self.base.iter().map(|(p, _, l)| (p.as_str(), *l)));
+        for (path, line) in lines {
+            if matches(path) {
+                located.axis = Some(path.to_owned());
+                located.line = Some(line);
+                located.value = point
+                    .overrides
+                    .iter()
+                    .find(|(p, _)| p == path)
+                    .map(|(_, v)| v.to_string())
+                    .or_else(|| block.set.iter().find(|(p, _, _)| p == path).map(|(_, v, _)| v.to_string()))
+                    .or_else(|| self.base.iter().find(|(p, _, _)| p == path).map(|(_, v, _)| v.to_string()));
+                break;
+            }
+        }
+        Err(located)
+    }
+}
