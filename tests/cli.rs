@@ -1,1 +1,303 @@
-//! placeholder
+//! The `wmr` binary driven as a user would: single runs, sweeps, dry runs, bad input,
+//! and an interrupted sweep.
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use parquet::file::reader::{FileReader, SerializedFileReader};
+use serde_json::Value;
+use wmr_model::METRICS;
+
+fn wmr(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).output().expect("the binary runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("wmr-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn golden(case: &str) -> Value {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/golden/paper_cases.json")).unwrap();
+    serde_json::from_str::<Value>(&text).unwrap()[case].clone()
+}
+
+fn rows(path: &Path) -> i64 {
+    SerializedFileReader::new(File::open(path).unwrap()).unwrap().metadata().file_metadata().num_rows()
+}
+
+#[test]
+fn run_json_prints_the_default_paper_case() {
+    let out = wmr(&["run", "--preset", "fosmc-sta", "--trajectory", "circle", "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let json: Value = serde_json::from_str(&stdout(&out)).unwrap();
+    assert_eq!(json["status"], "ok");
+    assert_eq!(json["preset"], "fosmc-sta");
+    assert_eq!(json["end_time"], 30.0);
+    let want = golden("circle/fosmc-sta");
+    for m in METRICS {
+        let (got, expected) = (&json[m.name], &want[m.name]);
+        assert_eq!(got.as_f64(), expected.as_f64(), "{}", m.name);
+    }
+}
+
+#[test]
+fn run_table_applies_overrides_and_writes_a_trace() {
+    let dir = temp_dir("trace");
+    let trace = dir.join("trace.parquet");
+    let out = wmr(&[
+        "run",
+        "--preset",
+        "fosmc-sta",
+        "--trajectory",
+        "eight",
+        "--set",
+        "surface.alpha=0.6",
+        "--set",
+        "fault.onset=5",
+        "--set",
+        "solver.duration=6",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--trace-every",
+        "10",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(text.starts_with("FOSMC+STA on eight, fault at 5 s: ok (6 s simulated"), "{text}");
+    assert!(text.contains("\nise_x ") && text.contains("recovery_time"), "{text}");
+    assert_eq!(rows(&trace), 600);
+    let reader = SerializedFileReader::new(File::open(&trace).unwrap()).unwrap();
+    let schema = reader.metadata().file_metadata().schema_descr();
+    let names: Vec<&str> = schema.columns().iter().map(|c| c.name()).collect();
+    assert_eq!(&names[..4], ["t", "x", "y", "theta"]);
+    assert!(names.contains(&"phi_hat_omega") && names.contains(&"tau_f_left"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn run_config_file_and_bad_input() {
+    let dir = temp_dir("config");
+    let good = dir.join("good.toml");
+    std::fs::write(&good, "preset = \"ismc-era\"\ntrajectory = \"lemniscate\"\n[solver]\nduration = 3.0\n").unwrap();
+    let out = wmr(&["run", "--config", good.to_str().unwrap(), "--json", "--set", "fault.enabled=false"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let json: Value = serde_json::from_str(&stdout(&out)).unwrap();
+    assert_eq!(
+        (json["preset"].as_str(), json["trajectory"].as_str(), json["end_time"].as_f64()),
+        (Some("ismc-era"), Some("lemniscate"), Some(3.0))
+    );
+    assert!(json["ise_x_post"].is_null(), "no post-fault window without a fault");
+
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "preset = \"ismc\"\n[surface]\nalpha = 0.5\ngamma = 2\n").unwrap();
+    let out = wmr(&["run", "--config", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(
+        err.starts_with("wmr: ")
+            && err.contains("bad.toml")
+            && err.contains("line 4")
+            && err.contains("unknown field `gamma`"),
+        "{err}"
+    );
+
+    for (args, message) in [
+        (
+            vec!["run", "--set", "surface.alpha=1.5"],
+            "surface.alpha = 1.5: expected a fractional order α with 0 ≤ α < 1",
+        ),
+        (
+            vec!["run", "--set", "observer.gain=5000"],
+            "observer.gain[0] = 5000.0: expected a gain below 2 / step = 2000",
+        ),
+        (vec!["run", "--set", "fault.loss=[0.5,1]"], "fault.loss[1] = 1.0: expected a loss of effectiveness in [0, 1)"),
+        (
+            vec!["run", "--set", "solver.step=0.5", "--set", "solver.duration=0.2"],
+            "solver.duration = 0.2: expected a duration in s longer than the step (0.5)",
+        ),
+        (
+            vec!["run", "--set", "surface.gain=2"],
+            "unknown key `surface.gain` (expected one of: alpha, epsilon, lambda, method)",
+        ),
+        (
+            vec!["run", "--trajectory", "square"],
+            "`trajectory`: unknown variant `square`, expected one of `circle`, `eight`, `lemniscate`",
+        ),
+        (vec!["run", "--set", "surface.alpha"], "--set \"surface.alpha\": expected PATH=VALUE"),
+    ] {
+        let out = wmr(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(stderr(&out).contains(message), "{args:?}: {}", stderr(&out));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+const SPEC: &str = r#"# a small sweep for the command-line tests
+name = "cli"
+[base]
+solver.duration = 3.0
+fault.onset = 1.0
+[grid]
+preset = ["ismc-sta", "fosmc-sta"]
+"surface.alpha" = [0.3, 0.7]
+"fault.loss[0]" = [0.1, 0.4]
+"#;
+
+#[test]
+fn sweep_writes_table_and_manifest_and_protects_existing_results() {
+    let dir = temp_dir("sweep");
+    let spec = dir.join("cli.toml");
+    std::fs::write(&spec, SPEC).unwrap();
+    let out_dir = dir.join("out");
+    let args = ["sweep", spec.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--threads", "2"];
+    let out = wmr(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("8 rows (8 ok, 0 diverged, 0 failed)"), "{}", stderr(&out));
+    assert_eq!(rows(&out_dir.join("runs.parquet")), 8);
+    let manifest: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["name"], "cli");
+    assert_eq!(manifest["runs"], 8);
+    assert_eq!(manifest["status_counts"]["ok"], 8);
+    assert_eq!(manifest["threads"], 2);
+    assert_eq!(manifest["interrupted"], false);
+    assert_eq!(manifest["spec_text"], SPEC);
+    assert!(manifest["started"].as_str().unwrap().ends_with('Z'));
+
+    // Run 5 is fosmc-sta, α = 0.3, ρ1 = 0.4: the table holds what `run` prints.
+    let single = wmr(&[
+        "run",
+        "--json",
+        "--preset",
+        "fosmc-sta",
+        "--set",
+        "surface.alpha=0.3",
+        "--set",
+        "fault.loss[0]=0.4",
+        "--set",
+        "solver.duration=3",
+        "--set",
+        "fault.onset=1",
+    ]);
+    let single: Value = serde_json::from_str(&stdout(&single)).unwrap();
+    let table = {
+        use parquet::record::RowAccessor;
+        let reader = SerializedFileReader::new(File::open(out_dir.join("runs.parquet")).unwrap()).unwrap();
+        let row = reader.get_row_iter(None).unwrap().nth(5).unwrap().unwrap();
+        let names: Vec<String> = row.get_column_iter().map(|(n, _)| n.clone()).collect();
+        let at = |name: &str| names.iter().position(|n| n == name).unwrap();
+        (
+            row.get_double(at("ise_x")).unwrap(),
+            row.get_double(at("itae_y")).unwrap(),
+            row.get_string(at("run_id")).unwrap().clone(),
+        )
+    };
+    assert_eq!(table.0, single["ise_x"].as_f64().unwrap());
+    assert_eq!(table.1, single["itae_y"].as_f64().unwrap());
+    assert_eq!(table.2, single["run_id"].as_str().unwrap());
+
+    // A second sweep into the same folder is refused and leaves the table alone.
+    let before = std::fs::read(out_dir.join("runs.parquet")).unwrap();
+    let again = wmr(&args);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(stderr(&again).contains("already holds a results table; pass --force"), "{}", stderr(&again));
+    assert_eq!(std::fs::read(out_dir.join("runs.parquet")).unwrap(), before);
+    let forced = wmr(&[&args[..], &["--force", "--quiet"]].concat());
+    assert!(forced.status.success() && stderr(&forced).is_empty(), "{}", stderr(&forced));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_sweeps_fail_before_writing_anything() {
+    let dir = temp_dir("badsweep");
+    for (text, message) in [
+        (
+            "name = \"b\"\n[grid]\n\"surface.alpha\" = [0.5, 1.2]\n",
+            "bad.toml:3: block `main`, axis `surface.alpha`, value 1.2: run 1: surface.alpha = 1.2",
+        ),
+        ("name = \"b\"\n[grid\n", "bad.toml:2:"),
+        (
+            "name = \"b\"\n[grid]\n\"surface.alpha\" = { linspace = [0, 0.9, 5000] }\n\"surface.epsilon\" = { linspace = [0.1, 2, 5000] }\n",
+            "25000000 runs, above the cap of 10000000",
+        ),
+    ] {
+        let spec = dir.join("bad.toml");
+        std::fs::write(&spec, text).unwrap();
+        let out_dir = dir.join("out");
+        let out = wmr(&["sweep", spec.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(2), "{text}");
+        assert!(stderr(&out).contains(message), "{text}: {}", stderr(&out));
+        assert!(!out_dir.exists(), "nothing is written for a bad sweep");
+    }
+    let out = wmr(&["sweep", dir.join("missing.toml").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("missing.toml: cannot read the sweep file"), "{}", stderr(&out));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn plan_describes_the_sweep_without_running_it() {
+    let dir = temp_dir("plan");
+    let spec = dir.join("cli.toml");
+    std::fs::write(&spec, SPEC).unwrap();
+    let out = wmr(&["plan", spec.to_str().unwrap(), "--show", "2"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(text.contains("sweep `cli`") && text.contains(": 8 runs in 1 block(s)"), "{text}");
+    assert!(text.contains("8 runs from index 0 = 2 × 2 × 2"), "{text}");
+    assert!(text.contains("#1 [main] preset=\"ismc-sta\" surface.alpha=0.3 fault.loss[0]=0.4"), "{text}");
+    assert!(!text.contains("#2 "), "{text}");
+    assert!(text.contains("estimated time:"), "{text}");
+    assert!(!Path::new("results/cli").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn interrupted_sweep_keeps_every_finished_run() {
+    let dir = temp_dir("interrupt");
+    let spec = dir.join("long.toml");
+    // 400 full-length FOSMC runs: far longer than the two seconds before the interrupt.
+    std::fs::write(&spec, "name = \"long\"\n[grid]\n\"surface.alpha\" = { linspace = [0.1, 0.9, 400] }\n").unwrap();
+    let out_dir = dir.join("out");
+    let child = Command::new(env!("CARGO_BIN_EXE_wmr"))
+        .args(["sweep", spec.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--threads", "2"])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(2000));
+    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(status.success());
+    let start = Instant::now();
+    let out = child.wait_with_output().unwrap();
+    assert!(start.elapsed() < Duration::from_secs(20), "stops promptly");
+    assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
+    assert!(stderr(&out).contains("interrupted; the"), "{}", stderr(&out));
+    let table = out_dir.join("runs.parquet");
+    let n = rows(&table);
+    assert!(n > 0 && n < 400, "{n} rows");
+    let manifest: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["interrupted"], true);
+    assert_eq!(manifest["rows"].as_i64(), Some(n));
+    // The rows are the runs 0..n, in order.
+    use parquet::record::RowAccessor;
+    let reader = SerializedFileReader::new(File::open(&table).unwrap()).unwrap();
+    for (i, row) in reader.get_row_iter(None).unwrap().enumerate() {
+        assert_eq!(row.unwrap().get_ulong(0).unwrap(), i as u64);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

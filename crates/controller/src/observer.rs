@@ -69,9 +69,8 @@ impl FaultObserver {
             return;
         }
         let a = plant.acceleration(applied);
-        for i in 0..2 {
-            let l = self.gain[i];
-            self.z[i] += h * (-l * self.z[i] - l * (l * velocity[i] + a[i]));
+        for (((z, l), eta), a) in self.z.iter_mut().zip(self.gain).zip(velocity).zip(a) {
+            *z += h * (-l * *z - l * (l * eta + a));
         }
     }
 }

@@ -111,8 +111,8 @@ impl ReachingLaw {
     pub fn update(&mut self, s: [f64; 2], h: f64) {
         if self.kind == ReachingKind::SuperTwisting {
             let p = &self.params;
-            for i in 0..2 {
-                self.nu[i] += h * p.k2[i] * p.switching.eval(s[i], p.width);
+            for ((nu, k2), s) in self.nu.iter_mut().zip(p.k2).zip(s) {
+                *nu += h * k2 * p.switching.eval(s, p.width);
             }
         }
     }
@@ -124,8 +124,8 @@ mod tests {
 
     #[test]
     fn s_function_is_the_paper_formula() {
-        for &(x, beta) in &[(0.3, 1.0), (-0.02, 0.05), (1.0, 0.05)] {
-            let paper = (1.0 - (-x / beta as f64).exp()) / (1.0 + (-x / beta as f64).exp());
+        for &(x, beta) in &[(0.3_f64, 1.0_f64), (-0.02, 0.05), (1.0, 0.05)] {
+            let paper = (1.0 - (-x / beta).exp()) / (1.0 + (-x / beta).exp());
             assert!((Switching::Sigmoid.eval(x, beta) - paper).abs() < 1e-12);
         }
         assert_eq!(Switching::Sign.eval(-3.0, 1.0), -1.0);

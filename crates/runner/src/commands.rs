@@ -4,18 +4,18 @@ use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
-use anyhow::{bail, Context, Result};
-use serde_json::{json, Map, Value};
+use anyhow::{Context, Result, bail};
+use serde_json::{Map, Value, json};
 use wmr_model::METRICS;
-use wmr_runner::execute::{execute, ExecuteOptions, Progress};
+use wmr_runner::execute::{ExecuteOptions, Progress, execute};
 use wmr_runner::manifest::Provenance;
-use wmr_runner::output::{param_columns, write_trace, ResultsWriter};
+use wmr_runner::output::{ResultsWriter, param_columns, write_trace};
 use wmr_runner::plan::CostModel;
-use wmr_runner::scenario::{self, parse_cli_value, Scenario};
-use wmr_runner::simulation::{simulate_with_probe, Status, Trace, Workspace};
+use wmr_runner::scenario::{self, Scenario, parse_cli_value};
+use wmr_runner::simulation::{Status, Trace, Workspace, simulate_with_probe};
 use wmr_runner::sweep::{BlockKind, Sweep};
 
 use crate::cli::{Cli, Command, PlanArgs, RunArgs, SweepArgs};
@@ -89,7 +89,8 @@ fn run(args: RunArgs) -> Result<ExitCode> {
         println!("{}", Value::Object(obj));
     } else {
         let mut out = String::new();
-        let fault = if scenario.fault.enabled { format!("fault at {} s", scenario.fault.onset) } else { "no fault".into() };
+        let fault =
+            if scenario.fault.enabled { format!("fault at {} s", scenario.fault.onset) } else { "no fault".into() };
         writeln!(
             out,
             "{} on {}, {fault}: {} ({} s simulated in {:.3} s, run {})",
@@ -164,7 +165,10 @@ fn sweep(args: SweepArgs) -> Result<ExitCode> {
     let manifest = provenance.finish(
         &summary,
         "runs.parquet",
-        columns.iter().map(|c| (c.name.clone(), c.path.clone() + &c.index.map_or(String::new(), |i| format!("[{i}]")))).collect(),
+        columns
+            .iter()
+            .map(|c| (c.name.clone(), c.path.clone() + &c.index.map_or(String::new(), |i| format!("[{i}]"))))
+            .collect(),
     );
     let manifest_text = serde_json::to_string_pretty(&manifest)?;
     writer
@@ -201,7 +205,14 @@ fn brief(values: &[Value]) -> String {
 fn plan(args: PlanArgs) -> Result<ExitCode> {
     let sweep = Sweep::load(&args.spec, args.max_runs)?;
     let mut out = String::new();
-    writeln!(out, "sweep `{}` ({}): {} runs in {} block(s)", sweep.name, sweep.path.display(), sweep.len(), sweep.blocks.len())?;
+    writeln!(
+        out,
+        "sweep `{}` ({}): {} runs in {} block(s)",
+        sweep.name,
+        sweep.path.display(),
+        sweep.len(),
+        sweep.blocks.len()
+    )?;
     if !sweep.description.is_empty() {
         writeln!(out, "  {}", sweep.description.trim())?;
     }
@@ -246,7 +257,11 @@ fn plan(args: PlanArgs) -> Result<ExitCode> {
     }
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
     let seconds = CostModel::calibrate().estimate(&sweep, threads);
-    writeln!(out, "\nestimated time: {} on {threads} thread(s) (rough, from probe runs on this machine)", human(seconds))?;
+    writeln!(
+        out,
+        "\nestimated time: {} on {threads} thread(s) (rough, from probe runs on this machine)",
+        human(seconds)
+    )?;
     print!("{out}");
     Ok(ExitCode::SUCCESS)
 }

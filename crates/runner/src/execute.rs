@@ -1,17 +1,17 @@
-//! Parallel execution of a sweep: runs are simulated on a rayon pool in chunks of
-//! consecutive indices and handed, in index order, to one [`RowSink`]. The parallel
+//! Parallel execution of a sweep: runs are simulated on a rayon pool, taken in index
+//! order by the workers, and handed, in index order, to one [`RowSink`]. The parallel
 //! part is pure; only the calling thread writes. Progress goes to stderr as a bar on a
 //! terminal, as periodic log lines otherwise, or nowhere.
 
+use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use rayon::prelude::*;
 
 use crate::output::{ParamColumn, ResultRow};
-use crate::simulation::{simulate, RunRecord, Status, Workspace};
+use crate::simulation::{RunRecord, Status, Workspace, simulate};
 use crate::sweep::Sweep;
 
 /// Where finished rows go, in index order.
@@ -70,9 +70,6 @@ pub struct Summary {
     pub threads: usize,
 }
 
-/// Runs per chunk: rows are written after each chunk, in order.
-const CHUNK: usize = 512;
-
 /// The row of run `index`.
 pub fn run_one(sweep: &Sweep, columns: &[ParamColumn], index: usize, workspace: &mut Workspace) -> ResultRow {
     let point = sweep.point(index);
@@ -105,12 +102,6 @@ pub fn run_one(sweep: &Sweep, columns: &[ParamColumn], index: usize, workspace: 
     }
 }
 
-struct Counters {
-    done: AtomicUsize,
-    diverged: AtomicUsize,
-    failed: AtomicUsize,
-}
-
 fn line(total: usize, done: usize, diverged: usize, failed: usize, elapsed: f64) -> String {
     let rate = done as f64 / elapsed.max(1e-9);
     let eta = if done > 0 { (total - done) as f64 / rate } else { f64::NAN };
@@ -121,9 +112,16 @@ fn line(total: usize, done: usize, diverged: usize, failed: usize, elapsed: f64)
     )
 }
 
+/// How far ahead of the writer a worker may start runs (bounds the reorder buffer).
+const WINDOW: usize = 4096;
+
 /// Runs every scenario of `sweep` (indices `0..len()`), handing rows to `sink` in
-/// index order. Stops starting new runs once `stop` is set; the runs already finished
-/// are still written.
+/// index order.
+///
+/// Workers take indices in increasing order from a shared counter, so the runs started
+/// are always a prefix `0..k`. Once `stop` is set no new run starts, the runs in flight
+/// finish, and every finished run is handed to the sink: an interrupted sweep leaves
+/// exactly the rows `0..k`.
 pub fn execute(
     sweep: &Sweep,
     columns: &[ParamColumn],
@@ -135,106 +133,125 @@ pub fn execute(
     let threads = pool.current_num_threads();
     let total = sweep.len();
     let start = Instant::now();
-    let counters = Counters { done: AtomicUsize::new(0), diverged: AtomicUsize::new(0), failed: AtomicUsize::new(0) };
-    let terminal = std::io::stderr().is_terminal();
-    let mode = match options.progress {
-        Progress::Auto if terminal => None,
+    let log_every = match options.progress {
+        Progress::Auto if std::io::stderr().is_terminal() => None,
         Progress::Auto => Some(Duration::from_secs(10)),
-        other => match other {
-            Progress::Log(d) => Some(d),
-            _ => Some(Duration::MAX),
-        },
+        Progress::Log(d) => Some(d),
+        Progress::Quiet => Some(Duration::MAX),
     };
-    let bar = if mode.is_none() {
-        let bar = ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr());
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} runs  {per_sec}  ETA {eta}  {msg}",
-            )
-            .expect("valid template"),
-        );
-        bar.set_message("0 diverged, 0 failed");
-        bar.enable_steady_tick(Duration::from_millis(200));
-        bar
-    } else {
-        ProgressBar::hidden()
+    let bar = match log_every {
+        None => {
+            let bar = ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr());
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} runs  {per_sec}  ETA {eta}  {msg}",
+                )
+                .expect("valid template"),
+            );
+            bar.set_message("0 diverged, 0 failed");
+            bar.enable_steady_tick(Duration::from_millis(200));
+            bar
+        }
+        Some(_) => ProgressBar::hidden(),
     };
-    let finished = AtomicBool::new(false);
+
+    let next = AtomicUsize::new(0);
+    let written = AtomicUsize::new(0);
+    let abort = AtomicBool::new(false);
+    let halted = || stop.load(Ordering::Relaxed) || abort.load(Ordering::Relaxed);
+    let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, ResultRow)>(4 * threads.max(1));
     let mut counts = [0usize; 3];
-    let mut written = 0;
+    let mut done = 0usize;
 
     let result: anyhow::Result<()> = std::thread::scope(|scope| {
-        if let Some(interval) = mode.filter(|d| *d != Duration::MAX) {
-            let (counters, finished) = (&counters, &finished);
-            scope.spawn(move || {
-                let mut last = Instant::now();
-                while !finished.load(Ordering::Relaxed) {
-                    std::thread::sleep(Duration::from_millis(50).min(interval));
-                    if last.elapsed() >= interval {
-                        last = Instant::now();
-                        eprintln!(
-                            "{}",
-                            line(
-                                total,
-                                counters.done.load(Ordering::Relaxed),
-                                counters.diverged.load(Ordering::Relaxed),
-                                counters.failed.load(Ordering::Relaxed),
-                                start.elapsed().as_secs_f64()
-                            )
-                        );
-                    }
+        let (next, written, halted) = (&next, &written, &halted);
+        scope.spawn(move || {
+            pool.scope(|workers| {
+                for _ in 0..threads {
+                    let tx = tx.clone();
+                    workers.spawn(move |_| {
+                        let mut workspace = Workspace::default();
+                        while !halted() {
+                            let i = next.fetch_add(1, Ordering::Relaxed);
+                            if i >= total {
+                                break;
+                            }
+                            // Backpressure: stay within WINDOW of the writer. A run given up
+                            // here lies above every run in flight, so the finished runs
+                            // remain a prefix.
+                            while i >= written.load(Ordering::Relaxed) + WINDOW {
+                                if halted() {
+                                    return;
+                                }
+                                std::thread::sleep(Duration::from_millis(1));
+                            }
+                            let row = run_one(sweep, columns, i, &mut workspace);
+                            if tx.send((i, row)).is_err() {
+                                return;
+                            }
+                        }
+                    });
                 }
             });
-        }
-        let outcome = (|| {
-            for chunk_start in (0..total).step_by(CHUNK) {
-                if stop.load(Ordering::Relaxed) {
-                    break;
+            drop(tx);
+        });
+
+        let mut pending = BTreeMap::new();
+        let mut last_log = Instant::now();
+        let mut outcome = Ok(());
+        loop {
+            match rx.recv_timeout(Duration::from_millis(100)) {
+                Ok((i, row)) => {
+                    counts[Status::ALL.iter().position(|s| *s == row.record.status).expect("known status")] += 1;
+                    done += 1;
+                    bar.inc(1);
+                    if row.record.status != Status::Ok {
+                        bar.set_message(format!("{} diverged, {} failed", counts[1], counts[2]));
+                    }
+                    pending.insert(i, row);
+                    let mut w = written.load(Ordering::Relaxed);
+                    while let Some(row) = pending.remove(&w) {
+                        if outcome.is_ok()
+                            && let Err(e) = sink.push(row)
+                        {
+                            outcome = Err(e);
+                            abort.store(true, Ordering::Relaxed);
+                        }
+                        w += 1;
+                    }
+                    written.store(w, Ordering::Relaxed);
                 }
-                let chunk_end = (chunk_start + CHUNK).min(total);
-                let rows: Vec<Option<ResultRow>> = pool.install(|| {
-                    (chunk_start..chunk_end)
-                        .into_par_iter()
-                        .map_init(Workspace::default, |ws, i| {
-                            if stop.load(Ordering::Relaxed) {
-                                return None;
-                            }
-                            let row = run_one(sweep, columns, i, ws);
-                            match row.record.status {
-                                Status::Diverged => counters.diverged.fetch_add(1, Ordering::Relaxed),
-                                Status::Failed => counters.failed.fetch_add(1, Ordering::Relaxed),
-                                Status::Ok => 0,
-                            };
-                            counters.done.fetch_add(1, Ordering::Relaxed);
-                            bar.inc(1);
-                            Some(row)
-                        })
-                        .collect()
-                });
-                for row in rows.into_iter().flatten() {
-                    counts[Status::ALL.iter().position(|s| *s == row.record.status).expect("known")] += 1;
-                    written += 1;
-                    sink.push(row)?;
-                }
-                bar.set_message(format!("{} diverged, {} failed", counts[1], counts[2]));
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
             }
-            Ok(())
-        })();
-        finished.store(true, Ordering::Relaxed);
+            if let Some(every) = log_every
+                && last_log.elapsed() >= every
+            {
+                last_log = Instant::now();
+                eprintln!("{}", line(total, done, counts[1], counts[2], start.elapsed().as_secs_f64()));
+            }
+        }
+        // Not reached in practice (finished runs form a prefix); kept so no finished
+        // run is ever dropped.
+        for (_, row) in std::mem::take(&mut pending) {
+            if outcome.is_ok() {
+                outcome = sink.push(row);
+            }
+        }
         outcome
     });
     bar.finish_and_clear();
     result?;
     let summary = Summary {
         total,
-        written,
+        written: done,
         counts,
-        interrupted: written < total,
+        interrupted: done < total,
         elapsed: start.elapsed().as_secs_f64(),
         threads,
     };
     if options.progress != Progress::Quiet {
-        eprintln!("{}", line(total, written, counts[1], counts[2], summary.elapsed));
+        eprintln!("{}", line(total, done, counts[1], counts[2], summary.elapsed));
     }
     Ok(summary)
 }

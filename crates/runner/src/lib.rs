@@ -2,13 +2,36 @@
 //! Parquet output, behind the `wmr` command line.
 //!
 //! The flow of a sweep is `spec.toml` → [`sweep::Sweep`] (validated, lazily indexed
-//! scenarios) → [`execute`] (rayon, one [`simulation::simulate`] per run) → ordered
-//! chunks of [`simulation::RunRecord`]s → [`output::ResultsWriter`] → `runs.parquet`.
+//! scenarios) → [`execute`] (rayon, one [`simulation::simulate`] per run) → rows in
+//! index order ([`output::ResultRow`]) → [`output::ResultsWriter`] →
+//! `runs.parquet`.
+//!
+//! ```
+//! use std::path::Path;
+//! use wmr_runner::simulation::{simulate, Status, Workspace};
+//! use wmr_runner::sweep::{Sweep, DEFAULT_MAX_RUNS};
+//!
+//! let text = r#"
+//!     name = "example"
+//!     [base]
+//!     solver.duration = 2.0
+//!     [grid]
+//!     preset = ["ismc-sta", "fosmc-sta"]
+//!     "surface.alpha" = [0.4, 0.6]
+//! "#;
+//! let sweep = Sweep::parse(Path::new("example.toml"), text, DEFAULT_MAX_RUNS).unwrap();
+//! assert_eq!(sweep.len(), 4);
+//! let scenario = sweep.scenario(3).unwrap();
+//! assert_eq!(scenario.surface.alpha, 0.6);
+//! let record = simulate(&scenario, &mut Workspace::default());
+//! assert_eq!(record.status, Status::Ok);
+//! assert!(record.metrics.unwrap().ise_x > 0.0);
+//! ```
 
-pub mod scenario;
-pub mod sweep;
 pub mod execute;
 pub mod manifest;
 pub mod output;
-pub mod simulation;
 pub mod plan;
+pub mod scenario;
+pub mod simulation;
+pub mod sweep;

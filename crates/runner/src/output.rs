@@ -23,7 +23,7 @@ use serde_json::Value;
 use wmr_model::METRICS;
 
 use crate::scenario::{FieldPath, Scenario};
-use crate::simulation::{RunRecord, Trace, TRACE_COLUMNS};
+use crate::simulation::{RunRecord, TRACE_COLUMNS, Trace};
 
 /// Rows per record batch handed to the Parquet writer.
 const BATCH_ROWS: usize = 4096;
@@ -273,7 +273,7 @@ fn rows_to_batch(
     rows: &[ResultRow],
 ) -> Result<RecordBatch, arrow_schema::ArrowError> {
     let dict = |f: &dyn Fn(&ResultRow) -> &str| -> ArrayRef {
-        Arc::new(rows.iter().map(|r| f(r)).collect::<DictionaryArray<Int32Type>>())
+        Arc::new(rows.iter().map(f).collect::<DictionaryArray<Int32Type>>())
     };
     let mut arrays: Vec<ArrayRef> = vec![
         Arc::new(UInt64Array::from_iter_values(rows.iter().map(|r| r.index))),

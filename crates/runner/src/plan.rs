@@ -9,7 +9,7 @@ use std::time::Instant;
 use wmr_controller::{Preset, SurfaceKind};
 
 use crate::scenario::Scenario;
-use crate::simulation::{simulate, Workspace};
+use crate::simulation::{Workspace, simulate};
 use crate::sweep::Sweep;
 
 /// Per-step costs for the two surface kinds.

@@ -331,11 +331,17 @@ mod tests {
     fn defaults_are_those_of_defaults_md() {
         let s = Scenario::default();
         assert_eq!((s.solver.step, s.solver.duration), (1e-3, 30.0));
-        assert_eq!((s.plant.mass, s.plant.inertia, s.plant.half_track, s.plant.wheel_radius), (2.0, 0.0675, 0.15, 0.05));
+        assert_eq!(
+            (s.plant.mass, s.plant.inertia, s.plant.half_track, s.plant.wheel_radius),
+            (2.0, 0.0675, 0.15, 0.05)
+        );
         assert_eq!(s.initial.pose, [0.5, 0.5, 0.1]);
         assert_eq!((s.kinematic.k1, s.kinematic.k2, s.kinematic.k3), (5.0, 10.0, 5.0));
         assert_eq!((s.surface.alpha, s.surface.epsilon, s.surface.lambda), (0.5, 0.8, [5.0, 5.0]));
-        assert_eq!((s.reaching.k, s.reaching.q, s.reaching.k1, s.reaching.k2), ([5.0; 2], [10.0; 2], [10.0; 2], [20.0; 2]));
+        assert_eq!(
+            (s.reaching.k, s.reaching.q, s.reaching.k1, s.reaching.k2),
+            ([5.0; 2], [10.0; 2], [10.0; 2], [20.0; 2])
+        );
         assert_eq!(s.reaching.width, 0.05);
         assert_eq!(s.observer.gain, [20.0, 20.0]);
         assert_eq!((s.fault.onset, s.fault.loss, s.fault.bias, s.fault.frequency), (10.0, [0.5, 0.6], [2.0, 2.0], 0.2));
@@ -382,7 +388,10 @@ mod tests {
         check(&[("reaching.k2[0]", json!(-1))], "reaching.k2[0] = -1.0: expected a positive gain");
         check(&[("kinematic.k3", json!(0))], "kinematic.k3 = 0.0: expected a positive gain");
         check(&[("fault.loss[1]", json!(1.0))], "fault.loss[1] = 1.0: expected a loss of effectiveness in [0, 1)");
-        check(&[("fault.loss", json!(-0.2))], "fault.loss[0] = -0.2: expected a loss of effectiveness in [0, 1); fault.loss[1] = -0.2: expected a loss of effectiveness in [0, 1)");
+        check(
+            &[("fault.loss", json!(-0.2))],
+            "fault.loss[0] = -0.2: expected a loss of effectiveness in [0, 1); fault.loss[1] = -0.2: expected a loss of effectiveness in [0, 1)",
+        );
         check(
             &[("observer.gain", json!([20, 2500]))],
             "observer.gain[1] = 2500.0: expected a gain below 2 / step = 2000 for a stable explicit update (h·l < 2)",
@@ -393,15 +402,24 @@ mod tests {
             "solver.duration = 0.0005: expected a duration in s longer than the step (0.001)",
         );
         check(&[("plant.mass", json!(-2))], "plant.mass = -2.0: expected a positive mass in kg");
+        check(&[("surface.alpha", json!("half"))], "`surface.alpha`: invalid type: string \"half\", expected f64");
         check(
-            &[("surface.alpha", json!("half"))],
-            "`surface.alpha`: invalid type: string \"half\", expected f64",
+            &[("preset", json!("pid"))],
+            "`preset`: unknown variant `pid`, expected one of `ismc`, `ismc-era`, `ismc-sta`, `fosmc`, `fosmc-era`, `fosmc-sta`",
         );
-        check(&[("preset", json!("pid"))], "`preset`: unknown variant `pid`, expected one of `ismc`, `ismc-era`, `ismc-sta`, `fosmc`, `fosmc-era`, `fosmc-sta`");
-        check(&[("surface.alfa", json!(0.5))], "unknown key `surface.alfa` (expected one of: alpha, epsilon, lambda, method)");
-        check(&[("reaching.k1", json!([1, 2, 3]))], "`reaching.k1`: expected a vector of 2 numbers (or one number for all), got 3");
+        check(
+            &[("surface.alfa", json!(0.5))],
+            "unknown key `surface.alfa` (expected one of: alpha, epsilon, lambda, method)",
+        );
+        check(
+            &[("reaching.k1", json!([1, 2, 3]))],
+            "`reaching.k1`: expected a vector of 2 numbers (or one number for all), got 3",
+        );
         check(&[("reaching.k1[2]", json!(1))], "bad key `reaching.k1[2]`: index 2 is out of range for a vector of 2");
-        check(&[("fault", json!(1))], "unknown key `fault` (expected one of: fault.enabled, fault.onset, fault.loss, fault.bias, fault.frequency, fault.ramp)");
+        check(
+            &[("fault", json!(1))],
+            "unknown key `fault` (expected one of: fault.enabled, fault.onset, fault.loss, fault.bias, fault.frequency, fault.ramp)",
+        );
     }
 
     #[test]

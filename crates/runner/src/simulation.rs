@@ -2,11 +2,11 @@
 //! model's stepping loop, with the run's outcome turned into a [`RunRecord`] (a
 //! diverging or panicking simulation is a record with a status, never an error).
 
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::Instant;
 
 use wmr_controller::{ControllerBuffers, SmcController};
-use wmr_model::{simulate as step_loop, Metrics, NoProbe, Probe, StepSample, Termination};
+use wmr_model::{Metrics, NoProbe, Probe, StepSample, Termination, simulate as step_loop};
 
 use crate::scenario::Scenario;
 
@@ -109,9 +109,33 @@ pub fn simulate_with_probe<P: Probe>(scenario: &Scenario, workspace: &mut Worksp
 
 /// Column names of a trace, in the order of [`Trace::row`].
 pub const TRACE_COLUMNS: [&str; 27] = [
-    "t", "x", "y", "theta", "x_r", "y_r", "theta_r", "v", "omega", "v_r", "omega_r", "v_c", "omega_c", "e_v",
-    "e_omega", "s_v", "s_omega", "tau_right", "tau_left", "tau_f_right", "tau_f_left", "phi_v", "phi_omega",
-    "phi_hat_v", "phi_hat_omega", "e_x", "e_y",
+    "t",
+    "x",
+    "y",
+    "theta",
+    "x_r",
+    "y_r",
+    "theta_r",
+    "v",
+    "omega",
+    "v_r",
+    "omega_r",
+    "v_c",
+    "omega_c",
+    "e_v",
+    "e_omega",
+    "s_v",
+    "s_omega",
+    "tau_right",
+    "tau_left",
+    "tau_f_right",
+    "tau_f_left",
+    "phi_v",
+    "phi_omega",
+    "phi_hat_v",
+    "phi_hat_omega",
+    "e_x",
+    "e_y",
 ];
 
 /// A probe that keeps every `every`-th step as a row of [`TRACE_COLUMNS`].
@@ -176,7 +200,7 @@ impl Trace {
 
 impl Probe for Trace {
     fn record(&mut self, s: &StepSample) {
-        if s.measurement.n % self.every == 0 {
+        if s.measurement.n.is_multiple_of(self.every) {
             for (col, v) in self.columns.iter_mut().zip(Self::row(s)) {
                 col.push(v);
             }

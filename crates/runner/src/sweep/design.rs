@@ -68,9 +68,7 @@ pub enum DesignError {
         step: f64,
     },
     /// A stepped range would produce more values than allowed.
-    #[error(
-        "range from {start:?} to {stop:?} with step {step:?} would produce more than {max} values"
-    )]
+    #[error("range from {start:?} to {stop:?} with step {step:?} would produce more than {max} values")]
     TooManyValues {
         /// First value of the range.
         start: f64,
@@ -130,9 +128,7 @@ pub enum DesignError {
         dims: usize,
     },
     /// A design whose `samples * dims` overflows or exceeds the limit.
-    #[error(
-        "design of {samples} samples x {dims} dimensions exceeds the limit of {max} coordinates"
-    )]
+    #[error("design of {samples} samples x {dims} dimensions exceeds the limit of {max} coordinates")]
     TooManyPoints {
         /// The requested number of samples.
         samples: usize,
@@ -233,18 +229,13 @@ fn clamp_to(v: f64, lo: f64, hi: f64) -> f64 {
 /// Allocates an empty vector able to hold `count` values, or reports failure.
 fn alloc(count: usize) -> Result<Vec<f64>, DesignError> {
     let mut v = Vec::new();
-    v.try_reserve_exact(count)
-        .map_err(|_| DesignError::Allocation { count })?;
+    v.try_reserve_exact(count).map_err(|_| DesignError::Allocation { count })?;
     Ok(v)
 }
 
 /// Fails with [`DesignError::NonFinite`] unless `value` is finite.
 fn check_finite(what: &'static str, name: &'static str, value: f64) -> Result<(), DesignError> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(DesignError::NonFinite { what, name, value })
-    }
+    if value.is_finite() { Ok(()) } else { Err(DesignError::NonFinite { what, name, value }) }
 }
 
 /// Evenly spaced values from `start` to `stop` inclusive (numpy.linspace
@@ -259,12 +250,7 @@ pub fn linspace(start: f64, stop: f64, count: usize) -> Result<Vec<f64>, DesignE
 }
 
 /// [`linspace`] with the generator name used in error messages.
-fn linspace_named(
-    what: &'static str,
-    start: f64,
-    stop: f64,
-    count: usize,
-) -> Result<Vec<f64>, DesignError> {
+fn linspace_named(what: &'static str, start: f64, stop: f64, count: usize) -> Result<Vec<f64>, DesignError> {
     if count < 2 {
         return Err(DesignError::TooFewPoints { what, count });
     }
@@ -311,11 +297,7 @@ pub fn logspace(start: f64, stop: f64, count: usize) -> Result<Vec<f64>, DesignE
     for (name, value) in [("start", start), ("stop", stop)] {
         check_finite(WHAT, name, value)?;
         if value <= 0.0 {
-            return Err(DesignError::NonPositive {
-                what: WHAT,
-                name,
-                value,
-            });
+            return Err(DesignError::NonPositive { what: WHAT, name, value });
         }
     }
     let (lo, hi) = (start.min(stop), start.max(stop));
@@ -341,12 +323,7 @@ pub fn logspace(start: f64, stop: f64, count: usize) -> Result<Vec<f64>, DesignE
 /// towards `stop` (`start == stop` gives the single value `start`). The number
 /// of values is computed first, and more than `max_len` is an error reported
 /// without allocating.
-pub fn stepped_range(
-    start: f64,
-    stop: f64,
-    step: f64,
-    max_len: usize,
-) -> Result<Vec<f64>, DesignError> {
+pub fn stepped_range(start: f64, stop: f64, step: f64, max_len: usize) -> Result<Vec<f64>, DesignError> {
     const WHAT: &str = "range";
     check_finite(WHAT, "start", start)?;
     check_finite(WHAT, "stop", stop)?;
@@ -371,12 +348,7 @@ pub fn stepped_range(
     // `max_len` is not exactly representable as f64.
     let count = (last_index as usize).saturating_add(1);
     if last_index >= max_len as f64 || count > max_len {
-        return Err(DesignError::TooManyValues {
-            start,
-            stop,
-            step,
-            max: max_len,
-        });
+        return Err(DesignError::TooManyValues { start, stop, step, max: max_len });
     }
     let mut out = alloc(count)?;
     out.extend((0..count).map(|i| start + i as f64 * step));
@@ -461,19 +433,11 @@ impl Distribution {
     /// on a distribution that fails [`validate`](Self::validate) the result is
     /// unspecified.
     pub fn map_unit(&self, u: f64) -> f64 {
-        let u = if u.is_nan() {
-            0.0
-        } else {
-            clamp_to(u, 0.0, 1.0)
-        };
+        let u = if u.is_nan() { 0.0 } else { clamp_to(u, 0.0, 1.0) };
         match *self {
             Self::Uniform { low, high } => {
                 let width = high - low;
-                let v = if width.is_finite() {
-                    low + u * width
-                } else {
-                    low * (1.0 - u) + high * u
-                };
+                let v = if width.is_finite() { low + u * width } else { low * (1.0 - u) + high * u };
                 clamp_to(v, low, high)
             }
             Self::LogUniform { low, high } => {
@@ -547,26 +511,17 @@ pub fn unit_points(
     if dims == 0 {
         return Err(DesignError::NoDimensions { dims });
     }
-    let total = samples
-        .checked_mul(dims)
-        .filter(|&total| total <= max_points)
-        .ok_or(DesignError::TooManyPoints {
-            samples,
-            dims,
-            max: max_points,
-        })?;
+    let total = samples.checked_mul(dims).filter(|&total| total <= max_points).ok_or(DesignError::TooManyPoints {
+        samples,
+        dims,
+        max: max_points,
+    })?;
     if kind == DesignKind::Sobol {
         if samples > SOBOL_MAX_SAMPLES {
-            return Err(DesignError::SobolTooManySamples {
-                samples,
-                max: SOBOL_MAX_SAMPLES,
-            });
+            return Err(DesignError::SobolTooManySamples { samples, max: SOBOL_MAX_SAMPLES });
         }
         if dims > SOBOL_MAX_DIMS {
-            return Err(DesignError::SobolTooManyDimensions {
-                dims,
-                max: SOBOL_MAX_DIMS,
-            });
+            return Err(DesignError::SobolTooManyDimensions { dims, max: SOBOL_MAX_DIMS });
         }
     }
     let mut out = alloc(total)?;
@@ -738,22 +693,10 @@ mod tests {
     fn linspace_errors() {
         for count in [0, 1] {
             let err = linspace(0.0, 1.0, count).unwrap_err();
-            assert_eq!(
-                err,
-                DesignError::TooFewPoints {
-                    what: "linspace",
-                    count
-                }
-            );
+            assert_eq!(err, DesignError::TooFewPoints { what: "linspace", count });
         }
-        assert_eq!(
-            linspace(0.0, 1.0, 1).unwrap_err().to_string(),
-            "linspace needs at least 2 points, got 1"
-        );
-        assert!(matches!(
-            linspace(f64::NAN, 1.0, 3),
-            Err(DesignError::NonFinite { name: "start", .. })
-        ));
+        assert_eq!(linspace(0.0, 1.0, 1).unwrap_err().to_string(), "linspace needs at least 2 points, got 1");
+        assert!(matches!(linspace(f64::NAN, 1.0, 3), Err(DesignError::NonFinite { name: "start", .. })));
         let err = linspace(0.0, f64::INFINITY, 3).unwrap_err();
         assert_eq!(err.to_string(), "linspace stop must be finite, got inf");
     }
@@ -787,25 +730,10 @@ mod tests {
 
     #[test]
     fn logspace_errors() {
-        assert_eq!(
-            logspace(1.0, 10.0, 1).unwrap_err(),
-            DesignError::TooFewPoints {
-                what: "logspace",
-                count: 1
-            }
-        );
-        assert_eq!(
-            logspace(0.0, 10.0, 3).unwrap_err().to_string(),
-            "logspace start must be positive, got 0.0"
-        );
-        assert_eq!(
-            logspace(1.0, -10.0, 3).unwrap_err().to_string(),
-            "logspace stop must be positive, got -10.0"
-        );
-        assert!(matches!(
-            logspace(1.0, f64::NAN, 3),
-            Err(DesignError::NonFinite { name: "stop", .. })
-        ));
+        assert_eq!(logspace(1.0, 10.0, 1).unwrap_err(), DesignError::TooFewPoints { what: "logspace", count: 1 });
+        assert_eq!(logspace(0.0, 10.0, 3).unwrap_err().to_string(), "logspace start must be positive, got 0.0");
+        assert_eq!(logspace(1.0, -10.0, 3).unwrap_err().to_string(), "logspace stop must be positive, got -10.0");
+        assert!(matches!(logspace(1.0, f64::NAN, 3), Err(DesignError::NonFinite { name: "stop", .. })));
     }
 
     #[test]
@@ -817,87 +745,46 @@ mod tests {
             assert_eq!(*x, i as f64 * 0.1, "value {i} is not start + i*step");
         }
 
-        assert_eq!(
-            stepped_range(1.0, 0.0, -0.25, 100).unwrap(),
-            [1.0, 0.75, 0.5, 0.25, 0.0]
-        );
+        assert_eq!(stepped_range(1.0, 0.0, -0.25, 100).unwrap(), [1.0, 0.75, 0.5, 0.25, 0.0]);
         assert_eq!(stepped_range(0.0, 0.95, 0.5, 100).unwrap(), [0.0, 0.5]);
         assert_eq!(stepped_range(3.0, 3.0, 1.0, 1).unwrap(), [3.0]);
         assert_eq!(stepped_range(3.0, 3.0, -1.0, 1).unwrap(), [3.0]);
         // A stop short of the next value by more than the tolerance excludes it.
-        assert_eq!(
-            stepped_range(0.0, 1.0 - 1e-6, 0.5, 100).unwrap(),
-            [0.0, 0.5]
-        );
+        assert_eq!(stepped_range(0.0, 1.0 - 1e-6, 0.5, 100).unwrap(), [0.0, 0.5]);
         // Exactly max_len values is fine, one more is not.
         assert_eq!(stepped_range(0.0, 1.0, 0.1, 11).unwrap().len(), 11);
-        assert!(matches!(
-            stepped_range(0.0, 1.0, 0.1, 10),
-            Err(DesignError::TooManyValues { max: 10, .. })
-        ));
+        assert!(matches!(stepped_range(0.0, 1.0, 0.1, 10), Err(DesignError::TooManyValues { max: 10, .. })));
     }
 
     #[test]
     fn stepped_range_errors() {
-        assert_eq!(
-            stepped_range(0.0, 1.0, 0.0, 100).unwrap_err(),
-            DesignError::ZeroStep {
-                start: 0.0,
-                stop: 1.0
-            }
-        );
-        assert!(matches!(
-            stepped_range(0.0, 1.0, -0.0, 100),
-            Err(DesignError::ZeroStep { .. })
-        ));
+        assert_eq!(stepped_range(0.0, 1.0, 0.0, 100).unwrap_err(), DesignError::ZeroStep { start: 0.0, stop: 1.0 });
+        assert!(matches!(stepped_range(0.0, 1.0, -0.0, 100), Err(DesignError::ZeroStep { .. })));
         assert_eq!(
             stepped_range(0.0, 1.0, -0.1, 100).unwrap_err().to_string(),
             "range step -0.1 points away from stop 1.0 (start 0.0)"
         );
-        assert!(matches!(
-            stepped_range(1.0, 0.0, 0.1, 100),
-            Err(DesignError::WrongStepSign { .. })
-        ));
+        assert!(matches!(stepped_range(1.0, 0.0, 0.1, 100), Err(DesignError::WrongStepSign { .. })));
         assert!(matches!(
             stepped_range(0.0, f64::INFINITY, 1.0, 100),
             Err(DesignError::NonFinite { name: "stop", .. })
         ));
-        assert!(matches!(
-            stepped_range(0.0, 1.0, f64::NAN, 100),
-            Err(DesignError::NonFinite { name: "step", .. })
-        ));
+        assert!(matches!(stepped_range(0.0, 1.0, f64::NAN, 100), Err(DesignError::NonFinite { name: "step", .. })));
         // 1e27 values: rejected before any allocation is attempted.
         let err = stepped_range(0.0, 1e18, 1e-9, 10_000_000).unwrap_err();
-        assert_eq!(
-            err,
-            DesignError::TooManyValues {
-                start: 0.0,
-                stop: 1e18,
-                step: 1e-9,
-                max: 10_000_000
-            }
-        );
-        assert_eq!(
-            err.to_string(),
-            "range from 0.0 to 1e18 with step 1e-9 would produce more than 10000000 values"
-        );
+        assert_eq!(err, DesignError::TooManyValues { start: 0.0, stop: 1e18, step: 1e-9, max: 10_000_000 });
+        assert_eq!(err.to_string(), "range from 0.0 to 1e18 with step 1e-9 would produce more than 10000000 values");
         // The count itself is infinite in f64.
         assert!(matches!(
             stepped_range(-f64::MAX, f64::MAX, 1e-300, usize::MAX),
             Err(DesignError::TooManyValues { .. })
         ));
-        assert!(matches!(
-            stepped_range(0.0, 1.0, 1.0, 0),
-            Err(DesignError::TooManyValues { max: 0, .. })
-        ));
+        assert!(matches!(stepped_range(0.0, 1.0, 1.0, 0), Err(DesignError::TooManyValues { max: 0, .. })));
     }
 
     #[test]
     fn uniform_and_loguniform_mapping() {
-        let d = Distribution::Uniform {
-            low: -2.0,
-            high: 6.0,
-        };
+        let d = Distribution::Uniform { low: -2.0, high: 6.0 };
         d.validate().unwrap();
         assert_eq!(d.map_unit(0.0), -2.0);
         assert_eq!(d.map_unit(0.5), 2.0);
@@ -907,18 +794,12 @@ mod tests {
         assert_eq!(d.map_unit(-3.0), -2.0, "clamped below");
         assert_eq!(d.map_unit(f64::NAN), -2.0, "NaN treated as 0");
 
-        let wide = Distribution::Uniform {
-            low: -f64::MAX,
-            high: f64::MAX,
-        };
+        let wide = Distribution::Uniform { low: -f64::MAX, high: f64::MAX };
         wide.validate().unwrap();
         assert_eq!(wide.map_unit(0.5), 0.0);
         assert_eq!(wide.map_unit(0.0), -f64::MAX);
 
-        let d = Distribution::LogUniform {
-            low: 1.0,
-            high: 100.0,
-        };
+        let d = Distribution::LogUniform { low: 1.0, high: 100.0 };
         d.validate().unwrap();
         assert_eq!(d.map_unit(0.0), 1.0);
         assert_close(d.map_unit(0.5), 10.0, 1e-12);
@@ -926,10 +807,7 @@ mod tests {
         assert_close(d.map_unit(1.0 - 2f64.powi(-53)), 100.0, 1e-12);
         assert!(d.map_unit(1.0 - 2f64.powi(-53)) <= 100.0);
 
-        let d = Distribution::LogUniform {
-            low: 1e-6,
-            high: 1e-2,
-        };
+        let d = Distribution::LogUniform { low: 1e-6, high: 1e-2 };
         assert_close(d.map_unit(0.5), 1e-4, 1e-12);
     }
 
@@ -957,10 +835,7 @@ mod tests {
 
         let d = Distribution::IntUniform { low: -2, high: 2 };
         d.validate().unwrap();
-        let values: Vec<f64> = [0.0, 0.19, 0.2, 0.4, 0.6, 0.8, 0.99, 1.0]
-            .iter()
-            .map(|&u| d.map_unit(u))
-            .collect();
+        let values: Vec<f64> = [0.0, 0.19, 0.2, 0.4, 0.6, 0.8, 0.99, 1.0].iter().map(|&u| d.map_unit(u)).collect();
         assert_eq!(values, [-2.0, -2.0, -1.0, 0.0, 1.0, 2.0, 2.0, 2.0]);
         // Every value of the inclusive range is hit, in equal shares.
         let mut counts = [0u32; 5];
@@ -974,10 +849,7 @@ mod tests {
         point.validate().unwrap();
         assert_eq!(point.map_unit(0.9), 7.0);
 
-        let full = Distribution::IntUniform {
-            low: i64::MIN,
-            high: i64::MAX,
-        };
+        let full = Distribution::IntUniform { low: i64::MIN, high: i64::MAX };
         full.validate().unwrap();
         assert_eq!(full.map_unit(0.0), i64::MIN as f64);
         assert_eq!(full.map_unit(1.0), i64::MAX as f64);
@@ -988,63 +860,31 @@ mod tests {
     fn distribution_validation_errors() {
         let bad = [
             (
-                Distribution::Uniform {
-                    low: 1.0,
-                    high: 1.0,
-                },
+                Distribution::Uniform { low: 1.0, high: 1.0 },
                 "uniform needs finite bounds with low < high, got low 1.0, high 1.0",
             ),
             (
-                Distribution::Uniform {
-                    low: 0.0,
-                    high: f64::INFINITY,
-                },
+                Distribution::Uniform { low: 0.0, high: f64::INFINITY },
                 "uniform needs finite bounds with low < high, got low 0.0, high inf",
             ),
             (
-                Distribution::LogUniform {
-                    low: 0.0,
-                    high: 1.0,
-                },
+                Distribution::LogUniform { low: 0.0, high: 1.0 },
                 "loguniform needs finite bounds with 0 < low < high, got low 0.0, high 1.0",
             ),
             (
-                Distribution::LogUniform {
-                    low: 5.0,
-                    high: 2.0,
-                },
+                Distribution::LogUniform { low: 5.0, high: 2.0 },
                 "loguniform needs finite bounds with 0 < low < high, got low 5.0, high 2.0",
             ),
-            (
-                Distribution::Choice { count: 0 },
-                "choice needs at least 1 option, got 0",
-            ),
-            (
-                Distribution::IntUniform { low: 5, high: 3 },
-                "int uniform needs low <= high, got low 5, high 3",
-            ),
+            (Distribution::Choice { count: 0 }, "choice needs at least 1 option, got 0"),
+            (Distribution::IntUniform { low: 5, high: 3 }, "int uniform needs low <= high, got low 5, high 3"),
         ];
         for (d, msg) in bad {
             assert_eq!(d.validate().unwrap_err().to_string(), msg, "{d:?}");
             // Invalid distributions still map without panicking.
             let _ = d.map_unit(0.5);
         }
-        assert!(
-            Distribution::Uniform {
-                low: f64::NAN,
-                high: 1.0
-            }
-            .validate()
-            .is_err()
-        );
-        assert!(
-            Distribution::LogUniform {
-                low: -1.0,
-                high: 1.0
-            }
-            .validate()
-            .is_err()
-        );
+        assert!(Distribution::Uniform { low: f64::NAN, high: 1.0 }.validate().is_err());
+        assert!(Distribution::LogUniform { low: -1.0, high: 1.0 }.validate().is_err());
     }
 
     /// Asserts that, in every dimension, `floor(u * strata)` over the points
@@ -1059,10 +899,7 @@ mod tests {
                 hits[(u * strata as f64).floor() as usize] += 1;
             }
             let per = samples / strata;
-            assert!(
-                hits.iter().all(|&h| h == per),
-                "dim {d}: stratum counts {hits:?}, expected {per} each"
-            );
+            assert!(hits.iter().all(|&h| h == per), "dim {d}: stratum counts {hits:?}, expected {per} each");
         }
     }
 
@@ -1082,8 +919,7 @@ mod tests {
         assert_eq!(a, b);
         assert_ne!(a, c);
         // Dimensions use different permutations.
-        let col =
-            |d: usize| -> Vec<usize> { (0..50).map(|i| (a[i * 4 + d] * 50.0) as usize).collect() };
+        let col = |d: usize| -> Vec<usize> { (0..50).map(|i| (a[i * 4 + d] * 50.0) as usize).collect() };
         assert_ne!(col(0), col(1));
     }
 
@@ -1160,17 +996,11 @@ mod tests {
         assert!(unit_points(DesignKind::Sobol, 1 << 16, 1, 0, usize::MAX).is_ok());
         assert_eq!(
             unit_points(DesignKind::Sobol, (1 << 16) + 1, 1, 0, usize::MAX).unwrap_err(),
-            DesignError::SobolTooManySamples {
-                samples: 65_537,
-                max: 65_536
-            }
+            DesignError::SobolTooManySamples { samples: 65_537, max: 65_536 }
         );
         assert!(unit_points(DesignKind::Sobol, 2, 256, 0, usize::MAX).is_ok());
         let err = unit_points(DesignKind::Sobol, 2, 257, 0, usize::MAX).unwrap_err();
-        assert_eq!(
-            err.to_string(),
-            "sobol design supports at most 256 dimensions, got 257"
-        );
+        assert_eq!(err.to_string(), "sobol design supports at most 256 dimensions, got 257");
         // The same sizes are fine for the other kinds.
         assert!(unit_points(DesignKind::Random, 2, 257, 0, usize::MAX).is_ok());
         assert!(unit_points(DesignKind::LatinHypercube, (1 << 16) + 1, 1, 0, usize::MAX).is_ok());
@@ -1195,33 +1025,18 @@ mod tests {
 
     #[test]
     fn unit_points_size_errors() {
-        for kind in [
-            DesignKind::Random,
-            DesignKind::LatinHypercube,
-            DesignKind::Sobol,
-        ] {
-            assert_eq!(
-                unit_points(kind, 0, 3, 0, 100).unwrap_err(),
-                DesignError::NoSamples { samples: 0 }
-            );
-            assert_eq!(
-                unit_points(kind, 3, 0, 0, 100).unwrap_err(),
-                DesignError::NoDimensions { dims: 0 }
-            );
+        for kind in [DesignKind::Random, DesignKind::LatinHypercube, DesignKind::Sobol] {
+            assert_eq!(unit_points(kind, 0, 3, 0, 100).unwrap_err(), DesignError::NoSamples { samples: 0 });
+            assert_eq!(unit_points(kind, 3, 0, 0, 100).unwrap_err(), DesignError::NoDimensions { dims: 0 });
             assert_eq!(unit_points(kind, 10, 10, 0, 100).unwrap().len(), 100);
             assert_eq!(
                 unit_points(kind, 10, 11, 0, 100).unwrap_err().to_string(),
                 "design of 10 samples x 11 dimensions exceeds the limit of 100 coordinates"
             );
-            assert!(matches!(
-                unit_points(kind, usize::MAX, 2, 0, usize::MAX),
-                Err(DesignError::TooManyPoints { .. })
-            ));
+            assert!(matches!(unit_points(kind, usize::MAX, 2, 0, usize::MAX), Err(DesignError::TooManyPoints { .. })));
         }
         assert_eq!(
-            unit_points(DesignKind::Random, 0, 3, 0, 100)
-                .unwrap_err()
-                .to_string(),
+            unit_points(DesignKind::Random, 0, 3, 0, 100).unwrap_err().to_string(),
             "design needs at least 1 sample, got 0"
         );
     }

@@ -2,6 +2,10 @@
 //! random designs become unit-cube points, the run count is checked against the cap
 //! before anything is allocated, and every expanded scenario is validated.
 
+// A spec error is built at most once per invocation, before any simulation; a plain
+// struct with its context fields reads better than a boxed one.
+#![allow(clippy::result_large_err)]
+
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -9,9 +13,9 @@ use rayon::prelude::*;
 use serde_json::Value;
 use toml::Spanned;
 
-use super::design::{linspace, logspace, stepped_range, unit_points, DesignKind, Distribution};
+use super::design::{DesignKind, Distribution, linspace, logspace, stepped_range, unit_points};
 use super::spec::{BlockSpec, Entries, RandomSpec, SpecFile};
-use crate::scenario::{self, set_path, toml_to_json, FieldPath, Scenario, ScenarioError};
+use crate::scenario::{self, FieldPath, Scenario, ScenarioError, set_path, toml_to_json};
 
 /// The default cap on the number of runs of one sweep.
 pub const DEFAULT_MAX_RUNS: usize = 10_000_000;
@@ -28,6 +32,8 @@ pub struct SpecError {
     pub file: PathBuf,
     /// 1-based line, when known.
     pub line: Option<usize>,
+    /// 1-based column, for syntax errors.
+    pub column: Option<usize>,
     /// The block's name, when the error is inside one.
     pub block: Option<String>,
     /// The axis (parameter path), when the error concerns one.
@@ -43,6 +49,9 @@ impl fmt::Display for SpecError {
         write!(f, "{}", self.file.display())?;
         if let Some(line) = self.line {
             write!(f, ":{line}")?;
+            if let Some(column) = self.column {
+                write!(f, ":{column}")?;
+            }
         }
         write!(f, ":")?;
         let mut context = Vec::new();
@@ -195,10 +204,17 @@ impl Ctx<'_> {
         self.text[..offset.min(self.text.len())].bytes().filter(|&b| b == b'\n').count() + 1
     }
 
-    fn err(&self, offset: Option<usize>, axis: Option<&str>, value: Option<String>, message: impl Into<String>) -> SpecError {
+    fn err(
+        &self,
+        offset: Option<usize>,
+        axis: Option<&str>,
+        value: Option<String>,
+        message: impl Into<String>,
+    ) -> SpecError {
         SpecError {
             file: self.file.to_owned(),
             line: offset.map(|o| self.line(o)),
+            column: None,
             block: self.block.clone(),
             axis: axis.map(str::to_owned),
             value,
@@ -284,8 +300,8 @@ fn axis_len(ctx: &Ctx, path: &str, v: &toml::Value, offset: usize) -> Result<usi
             match kind.as_str() {
                 "values" => axis_len(ctx, path, args, offset),
                 "linspace" | "logspace" => {
-                    let [_, _, count] = numbers::<3>(args)
-                        .ok_or_else(|| err(format!("`{kind}` takes [start, stop, count]")))?;
+                    let [_, _, count] =
+                        numbers::<3>(args).ok_or_else(|| err(format!("`{kind}` takes [start, stop, count]")))?;
                     if count.fract() != 0.0 || count < 2.0 {
                         return Err(err(format!("`{kind}` count must be an integer ≥ 2, got {count}")));
                     }
@@ -309,7 +325,9 @@ fn axis_len(ctx: &Ctx, path: &str, v: &toml::Value, offset: usize) -> Result<usi
                 ))),
             }
         }
-        _ => Err(err("an axis is a list of values or a table `{ linspace | logspace | range | values = [...] }`".into())),
+        _ => {
+            Err(err("an axis is a list of values or a table `{ linspace | logspace | range | values = [...] }`".into()))
+        }
     }
 }
 
@@ -429,6 +447,7 @@ impl Sweep {
         let text = std::fs::read_to_string(path).map_err(|e| SpecError {
             file: path.to_owned(),
             line: None,
+            column: None,
             block: None,
             axis: None,
             value: None,
@@ -442,7 +461,11 @@ impl Sweep {
         let mut ctx = Ctx { file: path, text, block: None };
         let file: SpecFile = toml::from_str(text).map_err(|e| {
             let offset = e.span().map(|s| s.start);
-            ctx.err(offset, None, None, e.message().trim_end().to_owned())
+            let column = offset.map(|o| {
+                let o = o.min(text.len());
+                text[..o].chars().rev().take_while(|&c| c != '\n').count() + 1
+            });
+            SpecError { column, ..ctx.err(offset, None, None, e.message().trim_end().to_owned()) }
         })?;
         let name = file.name.get_ref().clone();
         if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
@@ -514,7 +537,9 @@ impl Sweep {
                                 Some(offset),
                                 Some(&path),
                                 Some(show(&v)),
-                                format!("the axes of a `zip` group need equal lengths: this one has {n}, the first has {m}"),
+                                format!(
+                                    "the axes of a `zip` group need equal lengths: this one has {n}, the first has {m}"
+                                ),
                             ));
                         }
                         Some(_) => {}
@@ -738,6 +763,7 @@ impl Sweep {
         let mut located = SpecError {
             file: self.path.clone(),
             line: Some(block.line),
+            column: None,
             block: Some(block.name.clone()),
             axis: None,
             value: None,
@@ -768,5 +794,245 @@ impl Sweep {
             }
         }
         Err(located)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn parse(text: &str) -> Result<Sweep, SpecError> {
+        Sweep::parse(Path::new("test.toml"), text, DEFAULT_MAX_RUNS)
+    }
+
+    fn values(sweep: &Sweep, path: &str) -> Vec<Value> {
+        (0..sweep.len())
+            .map(|i| {
+                sweep.point(i).overrides.into_iter().find(|(p, _)| p == path).map(|(_, v)| v).unwrap_or(Value::Null)
+            })
+            .collect()
+    }
+
+    fn err(text: &str) -> String {
+        parse(text).expect_err("must be rejected").to_string()
+    }
+
+    #[test]
+    fn grid_is_a_cartesian_product_with_the_first_axis_slowest() {
+        let s = parse(
+            r#"name = "g"
+[grid]
+preset = ["ismc", "fosmc-sta"]
+"surface.alpha" = [0.2, 0.4, 0.6]
+"#,
+        )
+        .unwrap();
+        assert_eq!(s.len(), 6);
+        assert_eq!(
+            values(&s, "preset"),
+            [json!("ismc"), json!("ismc"), json!("ismc"), json!("fosmc-sta"), json!("fosmc-sta"), json!("fosmc-sta")]
+        );
+        assert_eq!(values(&s, "surface.alpha"), [0.2, 0.4, 0.6, 0.2, 0.4, 0.6].map(|x| json!(x)));
+        // The integral preset fixes α at 0; the fractional one keeps it.
+        assert_eq!(s.scenario(1).unwrap().surface.alpha, 0.0);
+        assert_eq!(s.scenario(4).unwrap().surface.alpha, 0.4);
+    }
+
+    #[test]
+    fn zip_groups_vary_together_and_blocks_concatenate() {
+        let s = parse(
+            r#"name = "z"
+[base]
+fault.onset = 5
+
+[[block]]
+name = "a"
+[block.grid]
+trajectory = ["circle", "eight"]
+[[block.zip]]
+"reaching.k1" = [5, 10, 20]
+"reaching.k2" = [[10, 11], [20, 21], [40, 41]]
+
+[[block]]
+[block.set]
+preset = "ismc"
+"#,
+        )
+        .unwrap();
+        assert_eq!(s.len(), 7);
+        assert_eq!(s.blocks[0].runs, 6);
+        assert_eq!(s.blocks[1].name, "block-1");
+        assert_eq!(s.block_start(1), 6);
+        let sc = s.scenario(4).unwrap();
+        assert_eq!(
+            (sc.trajectory, sc.reaching.k1, sc.reaching.k2),
+            (wmr_model::Trajectory::Eight, [10.0; 2], [20.0, 21.0])
+        );
+        assert_eq!(sc.fault.onset, 5.0);
+        let last = s.scenario(6).unwrap();
+        assert_eq!((last.preset, last.fault.onset), (wmr_controller::Preset::Ismc, 5.0));
+        assert_eq!(s.varied_paths(), ["trajectory", "reaching.k1", "reaching.k2", "preset"]);
+    }
+
+    #[test]
+    fn generators_give_exact_endpoints() {
+        let s = parse(
+            r#"name = "gen"
+[grid]
+"surface.alpha" = { linspace = [0.05, 0.95, 19] }
+"fault.onset" = { logspace = [1, 100, 3] }
+"surface.epsilon" = { range = [0.5, 1.0, 0.25] }
+"kinematic.k1" = { values = [3, 4] }
+"#,
+        )
+        .unwrap();
+        assert_eq!(s.len(), 19 * 3 * 3 * 2);
+        let alpha = &s.blocks[0].axes[0].columns[0].values;
+        assert_eq!((alpha[0].as_f64(), alpha[18].as_f64()), (Some(0.05), Some(0.95)));
+        assert!((alpha[9].as_f64().unwrap() - 0.5).abs() < 1e-15);
+        let onset: Vec<f64> = s.blocks[0].axes[1].columns[0].values.iter().map(|v| v.as_f64().unwrap()).collect();
+        assert_eq!(onset[0], 1.0);
+        assert!((onset[1] - 10.0).abs() < 1e-12);
+        assert_eq!(onset[2], 100.0);
+        assert_eq!(s.blocks[0].axes[2].columns[0].values, [json!(0.5), json!(0.75), json!(1.0)]);
+    }
+
+    #[test]
+    fn latin_hypercube_has_one_sample_per_stratum_on_every_axis() {
+        let s = parse(
+            r#"name = "lhs"
+[random]
+design = "lhs"
+samples = 40
+seed = 3
+[random.axes]
+"surface.lambda" = { uniform = [1, 21] }
+"fault.onset" = { uniform = [0, 20] }
+"#,
+        )
+        .unwrap();
+        assert_eq!(s.len(), 40);
+        for (path, low) in [("surface.lambda", 1.0), ("fault.onset", 0.0)] {
+            let mut strata: Vec<usize> =
+                values(&s, path).iter().map(|v| ((v.as_f64().unwrap() - low) / 0.5) as usize).collect();
+            strata.sort_unstable();
+            assert_eq!(strata, (0..40).collect::<Vec<_>>(), "{path}");
+        }
+    }
+
+    #[test]
+    fn random_designs_are_reproducible_from_the_seed() {
+        let text = |design: &str, seed: u64| {
+            format!(
+                "name = \"r\"\n[random]\ndesign = \"{design}\"\nsamples = 16\nseed = {seed}\nreplicates = 2\n[random.axes]\n\"reaching.k1\" = {{ log-uniform = [1, 100] }}\npreset = {{ choice = [\"ismc\", \"fosmc-sta\"] }}\n"
+            )
+        };
+        for design in ["random", "lhs", "sobol"] {
+            let a = parse(&text(design, 7)).unwrap();
+            let b = parse(&text(design, 7)).unwrap();
+            let c = parse(&text(design, 8)).unwrap();
+            assert_eq!(a.len(), 32);
+            assert_eq!(values(&a, "reaching.k1"), values(&b, "reaching.k1"), "{design}");
+            assert_ne!(values(&a, "reaching.k1"), values(&c, "reaching.k1"), "{design}");
+            // The two replicates are independent draws.
+            let k = values(&a, "reaching.k1");
+            assert_ne!(k[..16], k[16..], "{design}");
+            assert_eq!((a.point(0).replicate, a.point(16).replicate), (0, 1));
+            for v in &k {
+                let x = v.as_f64().unwrap();
+                assert!((1.0..=100.0).contains(&x), "{design}: {x}");
+            }
+            let presets = values(&a, "preset");
+            assert!(presets.contains(&json!("ismc")) && presets.contains(&json!("fosmc-sta")), "{design}");
+        }
+        // Sobol with 16 points: one per sixteenth of the unit interval in log space.
+        let s = parse(&text("sobol", 1)).unwrap();
+        let mut strata: Vec<usize> = values(&s, "reaching.k1")[..16]
+            .iter()
+            .map(|v| (v.as_f64().unwrap().ln() / 100f64.ln() * 16.0) as usize)
+            .collect();
+        strata.sort_unstable();
+        assert_eq!(strata, (0..16).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn random_designs_cross_with_grid_axes() {
+        let s = parse(
+            "name = \"x\"\n[grid]\ntrajectory = [\"circle\", \"eight\", \"lemniscate\"]\n[random]\ndesign = \"lhs\"\nsamples = 5\n[random.axes]\n\"surface.alpha\" = { uniform = [0.1, 0.9] }\n",
+        )
+        .unwrap();
+        assert_eq!(s.len(), 15);
+        let alpha = values(&s, "surface.alpha");
+        assert_eq!(alpha[..5], alpha[5..10], "the same design under each trajectory");
+        assert_eq!(values(&s, "trajectory")[5], json!("eight"));
+    }
+
+    #[test]
+    fn spec_errors_name_the_file_line_block_axis_and_value() {
+        assert_eq!(
+            err("name = \"x\"\n[grid]\n\"surface.alpha\" = [0.1, 0.2\n"),
+            "test.toml:3:28: unclosed array, expected `]`"
+        );
+        assert_eq!(
+            err("name = \"x\"\n[grid]\n\"surface.alfa\" = [0.1]\n"),
+            "test.toml:3: block `main`, axis `surface.alfa`: unknown key `surface.alfa` (expected one of: alpha, epsilon, lambda, method)"
+        );
+        assert_eq!(
+            err("name = \"x\"\ngird = 1\n"),
+            "test.toml:2:1: unknown field `gird`, expected one of `name`, `description`, `base`, `block`, `set`, `grid`, `zip`, `random`"
+        );
+        assert_eq!(
+            err("name = \"x\"\n[grid]\n\"surface.alpha\" = []\n"),
+            "test.toml:3: block `main`, axis `surface.alpha`, value []: an axis needs at least one value"
+        );
+        assert_eq!(
+            err("name = \"x\"\n[[block]]\nname = \"frac\"\n[block.grid]\n\"surface.alpha\" = [0.5, \"high\"]\n"),
+            "test.toml:5: block `frac`, axis `surface.alpha`, value \"high\": run 1: `surface.alpha`: invalid type: string \"high\", expected f64"
+        );
+        assert_eq!(
+            err(
+                "name = \"x\"\n[[block]]\nname = \"frac\"\n[block.grid]\n\"surface.alpha\" = { linspace = [0.5, 1.0, 3] }\n"
+            ),
+            "test.toml:5: block `frac`, axis `surface.alpha`, value 1.0: run 2: surface.alpha = 1.0: expected a fractional order α with 0 ≤ α < 1"
+        );
+        assert_eq!(
+            err("name = \"x\"\n[base]\n\"fault.loss\" = [0.5, 1.5]\n"),
+            "test.toml:3: block `main`, axis `fault.loss`, value [0.5,1.5]: run 0: fault.loss[1] = 1.5: expected a loss of effectiveness in [0, 1)"
+        );
+        assert_eq!(
+            err("name = \"x\"\n[[zip]]\n\"reaching.k1\" = [1, 2]\n\"reaching.k2\" = [1, 2, 3]\n"),
+            "test.toml:4: block `main`, axis `reaching.k2`, value [1, 2, 3]: the axes of a `zip` group need equal lengths: this one has 3, the first has 2"
+        );
+        assert_eq!(
+            err("name = \"a b\"\n"),
+            "test.toml:1: value \"a b\": `name` is the output folder: letters, digits, `-` and `_` only"
+        );
+        assert_eq!(
+            err("name = \"x\"\n[grid]\n\"surface.alpha\" = 0.5\n"),
+            "test.toml:3: block `main`, axis `surface.alpha`, value 0.5: an axis is a list of values or a table `{ linspace | logspace | range | values = [...] }`"
+        );
+        assert_eq!(
+            err(
+                "name = \"x\"\n[random]\ndesign = \"grid\"\nsamples = 3\n[random.axes]\n\"surface.alpha\" = { uniform = [0.1, 0.2] }\n"
+            ),
+            "test.toml:3: block `main`, value \"grid\": `design` is one of: random, lhs, sobol"
+        );
+    }
+
+    #[test]
+    fn oversized_sweeps_are_refused_before_expansion() {
+        let text = "name = \"big\"\n[grid]\n\"surface.alpha\" = { linspace = [0.1, 0.9, 100000] }\n\"surface.epsilon\" = { linspace = [0.1, 2.0, 100000] }\n\"kinematic.k1\" = { linspace = [1, 2, 100000] }\n";
+        // 1e15 runs: refused instantly, without generating 3e5 values or validating anything.
+        let e = Sweep::parse(Path::new("big.toml"), text, DEFAULT_MAX_RUNS).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "big.toml: the sweep expands to 1000000000000000 runs, above the cap of 10000000; raise it with --max-runs if that is intended"
+        );
+        let small = "name = \"s\"\n[grid]\n\"surface.alpha\" = [0.1, 0.2, 0.3]\n";
+        assert!(
+            Sweep::parse(Path::new("s.toml"), small, 2).unwrap_err().to_string().contains("3 runs, above the cap of 2")
+        );
+        assert_eq!(Sweep::parse(Path::new("s.toml"), small, 3).unwrap().len(), 3);
     }
 }

@@ -10,4 +10,6 @@ pub mod design;
 mod expand;
 pub mod spec;
 
-pub use expand::{Axis, AxisColumn, Block, BlockKind, Point, RandomAxis, RandomBlock, SpecError, Sweep, DEFAULT_MAX_RUNS};
+pub use expand::{
+    Axis, AxisColumn, Block, BlockKind, DEFAULT_MAX_RUNS, Point, RandomAxis, RandomBlock, SpecError, Sweep,
+};
