@@ -39,6 +39,7 @@ pub fn gl_weights(gamma: f64, count: usize) -> Vec<f64> {
 
 fn fill_weights(gamma: f64, count: usize, w: &mut Vec<f64>) {
     w.clear();
+    w.reserve_exact(count);
     let mut current = 1.0;
     for k in 0..count {
         if k > 0 {

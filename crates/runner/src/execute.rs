@@ -102,13 +102,21 @@ pub fn run_one(sweep: &Sweep, columns: &[ParamColumn], index: usize, workspace: 
     }
 }
 
-fn line(total: usize, done: usize, diverged: usize, failed: usize, elapsed: f64) -> String {
+/// Rate, time left and failures, as shown after the bar or in a log line.
+fn status(total: usize, done: usize, diverged: usize, failed: usize, elapsed: f64) -> String {
     let rate = done as f64 / elapsed.max(1e-9);
     let eta = if done > 0 { (total - done) as f64 / rate } else { f64::NAN };
     format!(
-        "wmr: {done}/{total} runs ({:.0}%), {rate:.1} runs/s, ETA {}, {diverged} diverged, {failed} failed",
-        100.0 * done as f64 / total.max(1) as f64,
+        "{rate:.1} runs/s, ETA {}, {diverged} diverged, {failed} failed",
         if eta.is_finite() { format!("{eta:.0} s") } else { "?".into() }
+    )
+}
+
+fn line(total: usize, done: usize, diverged: usize, failed: usize, elapsed: f64) -> String {
+    format!(
+        "wmr: {done}/{total} runs ({:.0}%), {}",
+        100.0 * done as f64 / total.max(1) as f64,
+        status(total, done, diverged, failed, elapsed)
     )
 }
 
@@ -143,12 +151,10 @@ pub fn execute(
         None => {
             let bar = ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr());
             bar.set_style(
-                ProgressStyle::with_template(
-                    "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} runs  {per_sec}  ETA {eta}  {msg}",
-                )
-                .expect("valid template"),
+                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} runs  {msg}")
+                    .expect("valid template"),
             );
-            bar.set_message("0 diverged, 0 failed");
+            bar.set_message("starting");
             bar.enable_steady_tick(Duration::from_millis(200));
             bar
         }
@@ -198,6 +204,7 @@ pub fn execute(
 
         let mut pending = BTreeMap::new();
         let mut last_log = Instant::now();
+        let mut last_message = Instant::now();
         let mut outcome = Ok(());
         loop {
             match rx.recv_timeout(Duration::from_millis(100)) {
@@ -205,8 +212,9 @@ pub fn execute(
                     counts[Status::ALL.iter().position(|s| *s == row.record.status).expect("known status")] += 1;
                     done += 1;
                     bar.inc(1);
-                    if row.record.status != Status::Ok {
-                        bar.set_message(format!("{} diverged, {} failed", counts[1], counts[2]));
+                    if last_message.elapsed() >= Duration::from_millis(250) {
+                        last_message = Instant::now();
+                        bar.set_message(status(total, done, counts[1], counts[2], start.elapsed().as_secs_f64()));
                     }
                     pending.insert(i, row);
                     let mut w = written.load(Ordering::Relaxed);

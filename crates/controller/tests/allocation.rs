@@ -1,0 +1,63 @@
+//! The control step allocates nothing: a run of 4,000 steps makes exactly as many heap
+//! allocations as a run of 1,000 (all of them at construction), for every preset.
+
+// A counting global allocator needs `unsafe impl GlobalAlloc`; it only forwards to `System`.
+#![allow(unsafe_code)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use wmr_controller::{ControllerBuffers, ControllerParams, Preset, SmcController};
+use wmr_model::{Experiment, NoProbe, SolverParams, Trajectory, simulate};
+
+/// Counts allocations made by the current test binary.
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_of_a_run(preset: Preset, duration: f64, buffers: ControllerBuffers) -> (usize, ControllerBuffers) {
+    let experiment = Experiment {
+        plant: Default::default(),
+        initial: Default::default(),
+        trajectory: Trajectory::Eight,
+        reference: Default::default(),
+        fault: Default::default(),
+        solver: SolverParams { duration, ..Default::default() },
+    };
+    let params = ControllerParams::default();
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let mut law = SmcController::new(preset, &params, &experiment, buffers);
+    let outcome = simulate(&experiment, &mut law, &mut NoProbe);
+    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    assert_eq!(outcome.steps, (duration * 1000.0).round() as usize);
+    (after - before, law.into_buffers())
+}
+
+#[test]
+fn steps_allocate_nothing_and_buffers_are_reused() {
+    for preset in Preset::ALL {
+        let (short, buffers) = allocations_of_a_run(preset, 1.0, ControllerBuffers::default());
+        let (long, buffers) = allocations_of_a_run(preset, 4.0, buffers);
+        let (reused, _) = allocations_of_a_run(preset, 4.0, buffers);
+        assert_eq!(long, short, "{preset:?}: {short} allocations for 1,000 steps, {long} for 4,000");
+        assert!(short <= 6, "{preset:?}: {short} allocations at construction");
+        assert_eq!(reused, 0, "{preset:?}: a second run of the same length reuses the buffers");
+    }
+}
