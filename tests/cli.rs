@@ -301,3 +301,18 @@ fn interrupted_sweep_keeps_every_finished_run() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn run_says_when_an_integral_preset_ignores_the_fractional_order() {
+    let out =
+        wmr(&["run", "--json", "--preset", "ismc-sta", "--set", "surface.alpha=0.6", "--set", "solver.duration=1"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("note: ismc-sta uses the integral surface, which fixes α = 0 and ε = 1"),
+        "{}",
+        stderr(&out)
+    );
+    let out =
+        wmr(&["run", "--json", "--preset", "fosmc-sta", "--set", "surface.alpha=0.6", "--set", "solver.duration=1"]);
+    assert!(stderr(&out).is_empty(), "{}", stderr(&out));
+}

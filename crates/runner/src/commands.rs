@@ -52,10 +52,15 @@ fn scenario_from(args: &RunArgs) -> Result<Scenario> {
         };
         overrides.push((path.trim().to_owned(), parse_cli_value(value)));
     }
-    scenario::build(base.as_ref(), &overrides).map_err(|e| {
+    let scenario = scenario::build(base.as_ref(), &overrides).map_err(|e| {
         let origin = args.config.as_ref().map(|p| format!("{}: ", p.display())).unwrap_or_default();
         anyhow::anyhow!("{origin}{e}")
-    })
+    })?;
+    let set_order = overrides.iter().any(|(p, _)| p == "surface.alpha" || p == "surface.epsilon");
+    if set_order && scenario.preset.surface() == wmr_controller::SurfaceKind::Integral {
+        eprintln!("wmr: note: {} uses the integral surface, which fixes α = 0 and ε = 1", scenario.preset.name());
+    }
+    Ok(scenario)
 }
 
 fn number(v: Option<f64>) -> Value {
