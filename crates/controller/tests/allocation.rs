@@ -5,26 +5,36 @@
 #![allow(unsafe_code)]
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use wmr_controller::{ControllerBuffers, ControllerParams, Preset, SmcController};
 use wmr_model::{Experiment, NoProbe, SolverParams, Trajectory, simulate};
 
-/// Counts allocations made by the current test binary.
+/// Counts the allocations of each thread (the test harness allocates on its own threads).
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -42,10 +52,10 @@ fn allocations_of_a_run(preset: Preset, duration: f64, buffers: ControllerBuffer
         solver: SolverParams { duration, ..Default::default() },
     };
     let params = ControllerParams::default();
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     let mut law = SmcController::new(preset, &params, &experiment, buffers);
     let outcome = simulate(&experiment, &mut law, &mut NoProbe);
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    let after = allocations();
     assert_eq!(outcome.steps, (duration * 1000.0).round() as usize);
     (after - before, law.into_buffers())
 }
