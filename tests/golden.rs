@@ -64,17 +64,28 @@ fn twelve_paper_cases_match_the_golden_file() {
 
 #[test]
 fn presets_rank_as_the_golden_numbers_say() {
-    // FOSMC+STA tracks best on every reference with the default gains, then ISMC+ERA,
-    // ISMC+STA and ISMC (the ranking DEFAULTS.md reports, measured by ISE_x + ISE_y).
+    // With the default gains FOSMC+STA tracks best on every reference, then ISMC+ERA,
+    // ISMC+STA and ISMC (the ranking DEFAULTS.md reports) — by every integral error of
+    // x and y, over the whole run and after the fault, by the peak error after the fault
+    // and by the recovery time. Torque chattering ranks the other way round.
     let text = std::fs::read_to_string(Path::new(GOLDEN)).expect("tests/golden/paper_cases.json");
     let want: Map<String, Value> = serde_json::from_str(&text).unwrap();
-    for trajectory in Trajectory::ALL {
-        let score = |p: Preset| {
-            let m = &want[&format!("{}/{}", trajectory.name(), p.name())];
-            m["ise_x"].as_f64().unwrap() + m["ise_y"].as_f64().unwrap()
-        };
+    let rank = |trajectory: Trajectory, metric: &str| {
+        let value = |p: &Preset| want[&format!("{}/{}", trajectory.name(), p.name())][metric].as_f64().unwrap();
         let mut ranked = Preset::PAPER.to_vec();
-        ranked.sort_by(|a, b| score(*a).total_cmp(&score(*b)));
-        assert_eq!(ranked, [Preset::FosmcSta, Preset::IsmcEra, Preset::IsmcSta, Preset::Ismc], "{trajectory:?}");
+        ranked.sort_by(|a, b| value(a).total_cmp(&value(b)));
+        ranked
+    };
+    let tracking = ["ise_x", "iae_x", "itae_x", "ise_y", "iae_y", "itae_y"];
+    let post = ["ise_x_post", "iae_x_post", "itae_x_post", "ise_y_post", "iae_y_post", "itae_y_post"];
+    for trajectory in Trajectory::ALL {
+        for metric in tracking.iter().chain(&post).chain(&["pos_err_max_post", "recovery_time"]) {
+            assert_eq!(
+                rank(trajectory, metric),
+                [Preset::FosmcSta, Preset::IsmcEra, Preset::IsmcSta, Preset::Ismc],
+                "{trajectory:?} {metric}"
+            );
+        }
+        assert_eq!(rank(trajectory, "chatter_right").last(), Some(&Preset::FosmcSta), "{trajectory:?}");
     }
 }

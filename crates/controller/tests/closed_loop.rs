@@ -67,3 +67,53 @@ fn with_the_paper_fault_every_paper_preset_keeps_tracking_every_reference() {
         }
     }
 }
+
+/// Keeps every step.
+#[derive(Default)]
+struct Recorder(Vec<StepSample>);
+
+impl Probe for Recorder {
+    fn record(&mut self, s: &StepSample) {
+        self.0.push(*s);
+    }
+}
+
+#[test]
+fn the_sliding_variable_obeys_its_discrete_dynamics_exactly() {
+    // Integral surface, exponential reaching law, loss-of-effectiveness fault without bias
+    // (so the plant's velocity integrates exactly over each held step). Composing the
+    // control law with the plant gives, per step,
+    //   (s[n+1] − s[n]) / h = Δη̇_c + λ Δe − u_r[n] + φ̂[n] − φ[n],
+    // an identity that holds to rounding only if every sign and matrix of MODEL.md
+    // §1, §2, §5 is implemented as written.
+    let fault = FaultParams { onset: 2.0, bias: [0.0, 0.0], ..FaultParams::default() };
+    let exp = experiment(Trajectory::Lemniscate, fault, 4.0);
+    let params = ControllerParams::default();
+    let mut law = SmcController::new(Preset::IsmcEra, &params, &exp, Default::default());
+    let mut rec = Recorder::default();
+    simulate(&exp, &mut law, &mut rec);
+    let h = exp.solver.step;
+    let (q, k, beta, lambda) = (params.reaching.q, params.reaching.k, params.reaching.width, params.surface.lambda);
+    let samples = &rec.0;
+    let mut checked_after_fault = 0;
+    for n in 1..samples.len() - 1 {
+        let (prev, cur, next) = (&samples[n - 1], &samples[n], &samples[n + 1]);
+        for i in 0..2 {
+            let e = |s: &StepSample| s.command.velocity_command[i] - s.measurement.velocity[i];
+            let eta_c_dot =
+                |a: &StepSample, b: &StepSample| (b.command.velocity_command[i] - a.command.velocity_command[i]) / h;
+            let s_n = cur.command.surface[i];
+            let u_r = q[i] * s_n + k[i] * (s_n / (2.0 * beta)).tanh();
+            let lhs = (next.command.surface[i] - s_n) / h;
+            let rhs = eta_c_dot(cur, next) - eta_c_dot(prev, cur) + lambda[i] * (e(next) - e(cur)) - u_r
+                + cur.command.fault_estimate[i]
+                - cur.fault[i];
+            let scale = lhs.abs().max(u_r.abs()).max(cur.fault[i].abs()).max(1.0);
+            assert!((lhs - rhs).abs() < 1e-8 * scale, "step {n}, channel {i}: ds/dt {lhs} vs {rhs}");
+            if cur.measurement.t >= 2.0 && cur.fault[i] != 0.0 {
+                checked_after_fault += 1;
+            }
+        }
+    }
+    assert!(checked_after_fault > 3000, "the fault was active in the checked steps");
+}

@@ -30,23 +30,51 @@ impl Default for FaultParams {
     }
 }
 
+/// Times closer than this to the onset count as the onset itself, so that `n h` lands
+/// on `T_f` whatever the rounding of the product.
+const ONSET_TOLERANCE: f64 = 1e-9;
+
 impl FaultParams {
     /// The severity factor at time `t`: 0 before the onset, then `min(1, (t − T_f)/T_ramp)`.
+    /// The fault is on from the onset itself (right-continuous).
     #[inline]
     pub fn severity(&self, t: f64) -> f64 {
-        if !self.enabled || t < self.onset {
-            0.0
-        } else if self.ramp > 0.0 {
-            ((t - self.onset) / self.ramp).min(1.0)
-        } else {
-            1.0
-        }
+        if !self.enabled || t < self.onset - ONSET_TOLERANCE { 0.0 } else { self.ramp_factor(t) }
+    }
+
+    /// The severity just before `t` (left limit): an abrupt onset at `T_f` does not act
+    /// on the step that ends at `T_f`.
+    #[inline]
+    pub fn severity_before(&self, t: f64) -> f64 {
+        if !self.enabled || t <= self.onset + ONSET_TOLERANCE { 0.0 } else { self.ramp_factor(t) }
+    }
+
+    /// True once the fault has started (for the post-fault window of the metrics).
+    #[inline]
+    pub fn is_active(&self, t: f64) -> bool {
+        self.enabled && t >= self.onset - ONSET_TOLERANCE
+    }
+
+    #[inline]
+    fn ramp_factor(&self, t: f64) -> f64 {
+        if self.ramp > 0.0 { ((t - self.onset) / self.ramp).clamp(0.0, 1.0) } else { 1.0 }
     }
 
     /// The torques the wheels deliver, `τ_F = (1 − ρ) ⊙ τ + τ_s(t)`, at absolute time `t`.
     #[inline]
     pub fn delivered(&self, t: f64, torque: [f64; 2]) -> [f64; 2] {
-        let k = self.severity(t);
+        self.deliver(self.severity(t), t, torque)
+    }
+
+    /// [`FaultParams::delivered`] with the severity just before `t`, for the last RK4
+    /// stage of a step.
+    #[inline]
+    pub fn delivered_before(&self, t: f64, torque: [f64; 2]) -> [f64; 2] {
+        self.deliver(self.severity_before(t), t, torque)
+    }
+
+    #[inline]
+    fn deliver(&self, k: f64, t: f64, torque: [f64; 2]) -> [f64; 2] {
         if k == 0.0 {
             return torque;
         }
@@ -99,12 +127,24 @@ mod tests {
     }
 
     #[test]
+    fn an_abrupt_onset_starts_at_the_onset_and_not_before() {
+        let fault = FaultParams::default();
+        assert_eq!(fault.severity(10.0), 1.0);
+        assert_eq!(fault.severity(9999.0 * 1e-3 + 1e-3), 1.0, "n h rounding onto T_f");
+        assert_eq!(fault.severity_before(10.0), 0.0, "the step ending at T_f is fault-free");
+        assert_eq!(fault.severity_before(10.0 + 1e-6), 1.0);
+        assert!(fault.is_active(10.0) && !fault.is_active(9.999));
+        assert_eq!(fault.delivered_before(10.0, [1.0, 1.0]), [1.0, 1.0]);
+    }
+
+    #[test]
     fn ramp_scales_loss_and_bias_linearly() {
         let fault = FaultParams { ramp: 4.0, ..FaultParams::default() };
         assert_eq!(fault.severity(10.0), 0.0);
         assert!((fault.severity(11.0) - 0.25).abs() < 1e-15);
         assert_eq!(fault.severity(14.0), 1.0);
         assert_eq!(fault.severity(100.0), 1.0);
+        assert_eq!(fault.severity_before(11.0), fault.severity(11.0));
         let t = 12.0;
         let s = (0.2_f64 * t).sin();
         let got = fault.delivered(t, [2.0, 2.0]);

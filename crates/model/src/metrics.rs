@@ -139,6 +139,7 @@ impl Integrals {
 pub struct MetricsAccumulator {
     h: f64,
     duration: f64,
+    fault: FaultParams,
     post_start: f64,
     band: f64,
     x: Integrals,
@@ -166,7 +167,8 @@ impl MetricsAccumulator {
         Self {
             h: solver.step,
             duration: steps as f64 * solver.step,
-            post_start: if fault.enabled { fault.onset } else { f64::INFINITY },
+            fault: *fault,
+            post_start: fault.onset,
             band: solver.recovery_band,
             x: Integrals::default(),
             y: Integrals::default(),
@@ -205,7 +207,7 @@ impl MetricsAccumulator {
         self.ise_omega += ew * ew;
         let distance = ex.hypot(ey);
         self.last_distance = distance;
-        if t >= self.post_start {
+        if self.fault.is_active(t) {
             self.post_samples += 1;
             self.x_post.add(t, ex);
             self.y_post.add(t, ey);

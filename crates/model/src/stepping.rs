@@ -224,7 +224,8 @@ pub fn simulate<L: FeedbackLaw, P: Probe>(experiment: &Experiment, law: &mut L, 
 }
 
 /// One classical RK4 step of the plant from `t` to `t + h` with the torque held at
-/// `torque`; the fault is evaluated at each stage's time.
+/// `torque`; the fault is evaluated at each stage's time, the last stage taking its
+/// value just before `t + h` (so a fault starting at `t + h` acts from the next step).
 #[inline]
 pub(crate) fn rk4_step(
     plant: &PlantParams,
@@ -239,7 +240,7 @@ pub(crate) fn rk4_step(
     let k1 = f(t, state);
     let k2 = f(t + 0.5 * h, &axpy(0.5 * h, &k1));
     let k3 = f(t + 0.5 * h, &axpy(0.5 * h, &k2));
-    let k4 = f(t + h, &axpy(h, &k3));
+    let k4 = derivative(plant, &axpy(h, &k3), fault.delivered_before(t + h, torque));
     std::array::from_fn(|i| state[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
 }
 
