@@ -117,3 +117,20 @@ fn the_sliding_variable_obeys_its_discrete_dynamics_exactly() {
     }
     assert!(checked_after_fault > 3000, "the fault was active in the checked steps");
 }
+
+#[test]
+fn saturation_bounds_the_applied_torque_that_plant_and_observer_see() {
+    let mut exp = experiment(Trajectory::Circle, FaultParams::default(), 15.0);
+    exp.plant.torque_limit = Some(3.0);
+    let mut law = SmcController::new(Preset::FosmcSta, &ControllerParams::default(), &exp, Default::default());
+    let mut rec = Recorder::default();
+    let out = simulate(&exp, &mut law, &mut rec);
+    assert_eq!(out.termination, Termination::Completed);
+    assert_eq!(out.metrics.tau_peak, 3.0, "the limit is reached and never exceeded");
+    let clipped = rec.0.iter().filter(|s| s.command.torque.iter().any(|t| t.abs() > 3.0)).count();
+    assert!(clipped > 0, "the commanded torque exceeds the limit at times");
+    for s in &rec.0 {
+        let expected = s.command.torque.map(|t| t.clamp(-3.0, 3.0));
+        assert_eq!(s.applied, expected);
+    }
+}
