@@ -16,6 +16,7 @@ use wmr_runner::output::{ResultsWriter, param_columns, write_trace};
 use wmr_runner::plan::CostModel;
 use wmr_runner::scenario::{self, Scenario, parse_cli_value};
 use wmr_runner::simulation::{Status, Trace, Workspace, simulate_with_probe};
+use wmr_runner::sweep::design::{DesignKind, Distribution};
 use wmr_runner::sweep::{BlockKind, Sweep};
 
 use crate::cli::{Cli, Command, PlanArgs, RunArgs, SweepArgs};
@@ -248,9 +249,20 @@ fn plan(args: PlanArgs) -> Result<ExitCode> {
             }
         }
         if let BlockKind::Random(r) = &block.kind {
-            writeln!(out, "  design {:?}, seed {}", r.design, r.seed)?;
+            let design = match r.design {
+                DesignKind::Random => "random",
+                DesignKind::LatinHypercube => "lhs",
+                DesignKind::Sobol => "sobol",
+            };
+            writeln!(out, "  design {design}, seed {}", r.seed)?;
             for a in &r.axes {
-                writeln!(out, "  axis {:<22} {:?}", a.path, a.distribution)?;
+                let shown = match &a.distribution {
+                    Distribution::Uniform { low, high } => format!("uniform [{low}, {high}]"),
+                    Distribution::LogUniform { low, high } => format!("log-uniform [{low}, {high}]"),
+                    Distribution::IntUniform { low, high } => format!("int-uniform [{low}, {high}]"),
+                    Distribution::Choice { .. } => format!("choice of {}", brief(&a.choices)),
+                };
+                writeln!(out, "  axis {:<22} {shown}", a.path)?;
             }
         }
     }

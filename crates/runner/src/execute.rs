@@ -74,7 +74,7 @@ pub struct Summary {
 pub fn run_one(sweep: &Sweep, columns: &[ParamColumn], index: usize, workspace: &mut Workspace) -> ResultRow {
     let point = sweep.point(index);
     let block = sweep.blocks[point.block].name.clone();
-    match sweep.scenario(index) {
+    match sweep.scenario_at(&point) {
         Ok(scenario) => {
             let record = simulate(&scenario, workspace);
             let tree = scenario.to_tree();

@@ -15,7 +15,7 @@ use toml::Spanned;
 
 use super::design::{DesignKind, Distribution, linspace, logspace, stepped_range, unit_points};
 use super::spec::{BlockSpec, Entries, RandomSpec, SpecFile};
-use crate::scenario::{self, FieldPath, Scenario, ScenarioError, set_path, toml_to_json};
+use crate::scenario::{self, Scenario, ScenarioError, set_path, toml_to_json};
 
 /// The default cap on the number of runs of one sweep.
 pub const DEFAULT_MAX_RUNS: usize = 10_000_000;
@@ -267,26 +267,10 @@ fn numbers<const N: usize>(v: &toml::Value) -> Option<[f64; N]> {
     Some(out)
 }
 
-/// Checks that `path` names a scenario parameter.
+/// Checks that `path` names a scenario parameter (by setting it in a scratch tree).
 fn check_path(ctx: &Ctx, path: &str, offset: usize) -> Result<(), SpecError> {
-    let mut tree = Scenario::default().to_tree();
-    let probe = FieldPath::parse(path).map_err(|e| ctx.err(Some(offset), Some(path), None, e.to_string()))?;
-    let mut node = &mut tree;
-    for key in &probe.keys {
-        match node.get_mut(key) {
-            Some(child) => node = child,
-            None => {
-                // Let set_path produce the message that lists the known keys.
-                let e = set_path(&mut Scenario::default().to_tree(), path, Value::Null).unwrap_err();
-                return Err(ctx.err(Some(offset), Some(path), None, e.to_string()));
-            }
-        }
-    }
-    if node.is_object() {
-        let e = set_path(&mut Scenario::default().to_tree(), path, Value::Null).unwrap_err();
-        return Err(ctx.err(Some(offset), Some(path), None, e.to_string()));
-    }
-    Ok(())
+    set_path(&mut Scenario::default().to_tree(), path, Value::Null)
+        .map_err(|e| ctx.err(Some(offset), Some(path), None, e.to_string()))
 }
 
 /// The number of values an axis spec will produce, computed without generating them.
@@ -716,7 +700,11 @@ impl Sweep {
 
     /// The resolved scenario of run `index`.
     pub fn scenario(&self, index: usize) -> Result<Scenario, ScenarioError> {
-        let point = self.point(index);
+        self.scenario_at(&self.point(index))
+    }
+
+    /// The resolved scenario of a point from [`Sweep::point`].
+    pub fn scenario_at(&self, point: &Point) -> Result<Scenario, ScenarioError> {
         scenario::build(Some(&self.blocks[point.block].tree), &point.overrides)
     }
 
