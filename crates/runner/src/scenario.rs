@@ -167,7 +167,9 @@ impl Scenario {
         })
     }
 
-    /// Parses a scenario from TOML text; missing keys take their defaults.
+    /// Parses a scenario from TOML text; missing keys take their defaults. Keys and
+    /// types are checked here (errors carry the line and column); ranges are checked by
+    /// [`Scenario::resolve`], after any overrides, which every run goes through.
     pub fn from_toml(text: &str) -> Result<Self, toml::de::Error> {
         toml::from_str(text)
     }
@@ -428,6 +430,8 @@ mod tests {
         assert!(err.contains("line 4") && err.contains("unknown field `beta`"), "{err}");
         let err = Scenario::from_toml("[fault]\nonset = \"soon\"\n").unwrap_err().to_string();
         assert!(err.contains("line 2") && err.contains("invalid type: string \"soon\", expected f64"), "{err}");
+        let err = Scenario::from_toml("[fault]\nloss = [0.5, 1.5]\n").unwrap().resolve().unwrap_err().to_string();
+        assert_eq!(err, "fault.loss[1] = 1.5: expected a loss of effectiveness in [0, 1)");
         let s = Scenario::from_toml("trajectory = \"lemniscate\"\n[fault]\nenabled = false\n").unwrap();
         assert_eq!((s.trajectory, s.fault.enabled, s.fault.onset), (Trajectory::Lemniscate, false, 10.0));
     }
