@@ -70,11 +70,13 @@ pub struct Summary {
     pub threads: usize,
 }
 
-/// The row of run `index`.
-pub fn run_one(sweep: &Sweep, columns: &[ParamColumn], index: usize, workspace: &mut Workspace) -> ResultRow {
+/// The row of run `index` and the run's relative cost.
+fn run_one(sweep: &Sweep, columns: &[ParamColumn], index: usize, workspace: &mut Workspace) -> (ResultRow, f64) {
     let point = sweep.point(index);
     let block = sweep.blocks[point.block].name.clone();
-    match sweep.scenario_at(&point) {
+    let scenario = sweep.scenario_at(&point);
+    let cost = scenario.as_ref().map_or(0.0, |s| s.relative_cost());
+    let row = match scenario {
         Ok(scenario) => {
             let record = simulate(&scenario, workspace);
             let tree = scenario.to_tree();
@@ -99,24 +101,41 @@ pub fn run_one(sweep: &Sweep, columns: &[ParamColumn], index: usize, workspace: 
             params: columns.iter().map(|c| c.extract(&serde_json::Value::Null)).collect(),
             record: RunRecord::failed(e.to_string()),
         },
-    }
+    };
+    (row, cost)
 }
 
-/// Rate, time left and failures, as shown after the bar or in a log line.
-fn status(total: usize, done: usize, diverged: usize, failed: usize, elapsed: f64) -> String {
-    let rate = done as f64 / elapsed.max(1e-9);
-    let eta = if done > 0 { (total - done) as f64 / rate } else { f64::NAN };
+/// Progress of a sweep, for the bar's message and the log lines.
+struct Tally {
+    total: usize,
+    done: usize,
+    diverged: usize,
+    failed: usize,
+    /// Total and finished work, in the units of `Scenario::relative_cost`.
+    work: (f64, f64),
+}
+
+/// Rate, time left and failures, as shown after the bar or in a log line. Time left is
+/// the elapsed time scaled by the work left (a fractional run weighs far more than an
+/// integral one), not by the runs left.
+fn status(t: &Tally, elapsed: f64) -> String {
+    let rate = t.done as f64 / elapsed.max(1e-9);
+    let (total_work, done_work) = t.work;
+    let eta = if done_work > 0.0 { elapsed * (total_work - done_work).max(0.0) / done_work } else { f64::NAN };
+    let (diverged, failed) = (t.diverged, t.failed);
     format!(
         "{rate:.1} runs/s, ETA {}, {diverged} diverged, {failed} failed",
         if eta.is_finite() { format!("{eta:.0} s") } else { "?".into() }
     )
 }
 
-fn line(total: usize, done: usize, diverged: usize, failed: usize, elapsed: f64) -> String {
+fn line(t: &Tally, elapsed: f64) -> String {
     format!(
-        "wmr: {done}/{total} runs ({:.0}%), {}",
-        100.0 * done as f64 / total.max(1) as f64,
-        status(total, done, diverged, failed, elapsed)
+        "wmr: {}/{} runs ({:.0}%), {}",
+        t.done,
+        t.total,
+        100.0 * t.done as f64 / t.total.max(1) as f64,
+        status(t, elapsed)
     )
 }
 
@@ -165,9 +184,17 @@ pub fn execute(
     let written = AtomicUsize::new(0);
     let abort = AtomicBool::new(false);
     let halted = || stop.load(Ordering::Relaxed) || abort.load(Ordering::Relaxed);
-    let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, ResultRow)>(4 * threads.max(1));
+    let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, ResultRow, f64)>(4 * threads.max(1));
     let mut counts = [0usize; 3];
     let mut done = 0usize;
+    let mut done_work = 0.0;
+    let tally = |done: usize, counts: &[usize; 3], done_work: f64| Tally {
+        total,
+        done,
+        diverged: counts[1],
+        failed: counts[2],
+        work: (sweep.work(), done_work),
+    };
 
     let result: anyhow::Result<()> = std::thread::scope(|scope| {
         let (next, written, halted) = (&next, &written, &halted);
@@ -191,8 +218,8 @@ pub fn execute(
                                 }
                                 std::thread::sleep(Duration::from_millis(1));
                             }
-                            let row = run_one(sweep, columns, i, &mut workspace);
-                            if tx.send((i, row)).is_err() {
+                            let (row, cost) = run_one(sweep, columns, i, &mut workspace);
+                            if tx.send((i, row, cost)).is_err() {
                                 return;
                             }
                         }
@@ -208,13 +235,14 @@ pub fn execute(
         let mut outcome = Ok(());
         loop {
             match rx.recv_timeout(Duration::from_millis(100)) {
-                Ok((i, row)) => {
+                Ok((i, row, cost)) => {
                     counts[Status::ALL.iter().position(|s| *s == row.record.status).expect("known status")] += 1;
                     done += 1;
+                    done_work += cost;
                     bar.inc(1);
                     if last_message.elapsed() >= Duration::from_millis(250) {
                         last_message = Instant::now();
-                        bar.set_message(status(total, done, counts[1], counts[2], start.elapsed().as_secs_f64()));
+                        bar.set_message(status(&tally(done, &counts, done_work), start.elapsed().as_secs_f64()));
                     }
                     pending.insert(i, row);
                     let mut w = written.load(Ordering::Relaxed);
@@ -236,7 +264,7 @@ pub fn execute(
                 && last_log.elapsed() >= every
             {
                 last_log = Instant::now();
-                eprintln!("{}", line(total, done, counts[1], counts[2], start.elapsed().as_secs_f64()));
+                eprintln!("{}", line(&tally(done, &counts, done_work), start.elapsed().as_secs_f64()));
             }
         }
         // Not reached in practice (finished runs form a prefix); kept so no finished
@@ -259,7 +287,7 @@ pub fn execute(
         threads,
     };
     if options.progress != Progress::Quiet {
-        eprintln!("{}", line(total, done, counts[1], counts[2], summary.elapsed));
+        eprintln!("{}", line(&tally(done, &counts, done_work), summary.elapsed));
     }
     Ok(summary)
 }

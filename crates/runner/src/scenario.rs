@@ -128,6 +128,19 @@ impl Scenario {
         Ok(self)
     }
 
+    /// Relative computational cost of the run, in steps: `N` for the integral surface,
+    /// `N (1 + κ N)` for the full-memory fractional operator, whose per-step cost grows
+    /// with the history (κ = 1.4e-3, from the benchmark of a 30,000-step run, 42× the
+    /// cost of an integral one). Used to weigh runs in progress estimates.
+    pub fn relative_cost(&self) -> f64 {
+        const KAPPA: f64 = 1.4e-3;
+        let n = self.solver.steps() as f64;
+        match self.preset.surface() {
+            SurfaceKind::Integral => n,
+            SurfaceKind::Fractional => n * (1.0 + KAPPA * n),
+        }
+    }
+
     /// The controller's parameters.
     pub fn controller(&self) -> ControllerParams {
         ControllerParams {

@@ -190,6 +190,7 @@ pub struct Sweep {
     pub base: Vec<(String, Value, usize)>,
     starts: Vec<usize>,
     total: usize,
+    work: f64,
 }
 
 /// Error context while resolving one part of the file.
@@ -607,9 +608,10 @@ impl Sweep {
             base,
             starts,
             total,
+            work: 0.0,
         };
-        sweep.validate_all()?;
-        Ok(sweep)
+        let work = sweep.validate_all()?;
+        Ok(Sweep { work, ..sweep })
     }
 
     fn random_block(ctx: &Ctx, r: &RandomSpec, max_runs: usize) -> Result<RandomBlock, SpecError> {
@@ -727,11 +729,31 @@ impl Sweep {
         out
     }
 
+    /// Estimated cost of the whole sweep, in the units of [`Scenario::relative_cost`].
+    pub fn work(&self) -> f64 {
+        self.work
+    }
+
     /// Builds every scenario (in parallel) and reports the first invalid one, naming
-    /// the axis and value responsible where one is.
-    fn validate_all(&self) -> Result<(), SpecError> {
-        let first_bad = (0..self.total).into_par_iter().find_first(|&i| self.scenario(i).is_err());
-        let Some(index) = first_bad else { return Ok(()) };
+    /// the axis and value responsible where one is; returns the sweep's total work.
+    fn validate_all(&self) -> Result<f64, SpecError> {
+        let (first_bad, work) = (0..self.total)
+            .into_par_iter()
+            .map(|i| match self.scenario(i) {
+                Ok(s) => (None, s.relative_cost()),
+                Err(_) => (Some(i), 0.0),
+            })
+            .reduce(
+                || (None, 0.0),
+                |(a, wa), (b, wb)| {
+                    let first = match (a, b) {
+                        (Some(x), Some(y)) => Some(x.min(y)),
+                        (x, y) => x.or(y),
+                    };
+                    (first, wa + wb)
+                },
+            );
+        let Some(index) = first_bad else { return Ok(work) };
         let err = self.scenario(index).expect_err("found above");
         let point = self.point(index);
         let block = &self.blocks[point.block];
