@@ -473,6 +473,17 @@ mod tests {
     }
 
     #[test]
+    fn relative_cost_weighs_the_fractional_history() {
+        let fractional = Scenario::default();
+        let integral = Scenario { preset: Preset::IsmcSta, ..Scenario::default() };
+        assert_eq!(integral.relative_cost(), 30_000.0);
+        assert!((fractional.relative_cost() / integral.relative_cost() - 43.0).abs() < 1e-9);
+        let mut short = fractional.clone();
+        short.solver.duration = 3.0;
+        assert!((short.relative_cost() / 3000.0 - 5.2).abs() < 1e-9, "the quadratic term shrinks with N");
+    }
+
+    #[test]
     fn leaf_paths_cover_every_parameter() {
         let paths: Vec<String> = Scenario::leaf_paths().into_iter().map(|(p, _)| p).collect();
         assert_eq!(paths.len(), 38, "{paths:?}");
