@@ -60,7 +60,7 @@ pub struct RunArgs {
 pub struct SweepArgs {
     /// The sweep file (TOML), e.g. sweeps/alpha.toml.
     pub spec: PathBuf,
-    /// Output folder [default: results/<name>].
+    /// Output folder [default: results/NAME, NAME from the sweep file].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Worker threads [default: one per core].

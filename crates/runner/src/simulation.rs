@@ -107,7 +107,7 @@ pub fn simulate_with_probe<P: Probe>(scenario: &Scenario, workspace: &mut Worksp
     }
 }
 
-/// Column names of a trace, in the order of [`Trace::row`].
+/// Column names of a trace, in the order of [`Trace::columns`].
 pub const TRACE_COLUMNS: [&str; 27] = [
     "t",
     "x",

@@ -1,5 +1,5 @@
 //! The sweep file as written: serde types that mirror the TOML one to one, keeping the
-//! source position of every axis so that errors can name the line. [`super::expand`]
+//! source position of every axis so that errors can name the line. `expand`
 //! turns these into a validated [`super::Sweep`].
 
 use indexmap::IndexMap;
