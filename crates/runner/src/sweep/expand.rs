@@ -417,6 +417,37 @@ fn apply_fixed(ctx: &Ctx, tree: &mut Value, values: &[(String, Value, usize)]) -
     Ok(())
 }
 
+/// True if two paths set overlapping values (equal, or a vector and one of its elements).
+fn overlap(a: &str, b: &str) -> bool {
+    let base = |p: &str| p.split('[').next().unwrap_or(p).to_owned();
+    a == b || (base(a) == base(b) && (!a.contains('[') || !b.contains('[')))
+}
+
+/// Refuses a block that sets the same parameter in two places (two axes, or an axis and
+/// `set`), where one would silently override the other.
+fn check_distinct(ctx: &Ctx, p: &Parts) -> Result<(), SpecError> {
+    let mut seen: Vec<(String, usize, &str)> = Vec::new();
+    let random = p.random.map(|r| flatten(&r.axes, &DISTRIBUTIONS)).unwrap_or_default();
+    let entries = flatten(p.set, &[])
+        .into_iter()
+        .map(|e| (e, "set"))
+        .chain(flatten(p.grid, &GENERATORS).into_iter().map(|e| (e, "grid")))
+        .chain(p.zip.iter().flat_map(|g| flatten(g, &GENERATORS)).map(|e| (e, "zip")))
+        .chain(random.into_iter().map(|e| (e, "random")));
+    for ((path, _, offset), table) in entries {
+        if let Some((other, line, other_table)) = seen.iter().find(|(q, _, _)| overlap(q, &path)) {
+            return Err(ctx.err(
+                Some(offset),
+                Some(&path),
+                None,
+                format!("`{path}` is also set by `{other}` in `{other_table}` (line {line}); set each parameter in one place"),
+            ));
+        }
+        seen.push((path, ctx.line(offset), table));
+    }
+    Ok(())
+}
+
 struct Parts<'a> {
     name: Option<String>,
     offset: usize,
@@ -505,6 +536,7 @@ impl Sweep {
         let mut sizes = Vec::with_capacity(parts.len());
         for (i, p) in parts.iter().enumerate() {
             ctx.block = Some(p.name.clone().unwrap_or_else(|| format!("block-{i}")));
+            check_distinct(&ctx, p)?;
             let mut runs: usize = 1;
             for (path, v, offset) in flatten(p.grid, &GENERATORS) {
                 check_path(&ctx, &path, offset)?;
@@ -1027,6 +1059,31 @@ seed = 3
                 "name = \"x\"\n[random]\ndesign = \"grid\"\nsamples = 3\n[random.axes]\n\"surface.alpha\" = { uniform = [0.1, 0.2] }\n"
             ),
             "test.toml:3: block `main`, value \"grid\": `design` is one of: random, lhs, sobol"
+        );
+    }
+
+    #[test]
+    fn a_parameter_set_in_two_places_is_refused() {
+        assert_eq!(
+            err("name = \"x\"\n[grid]\n\"surface.alpha\" = [0.1]\n[[zip]]\n\"surface.alpha\" = [0.2]\n"),
+            "test.toml:5: block `main`, axis `surface.alpha`: `surface.alpha` is also set by `surface.alpha` in `grid` (line 3); set each parameter in one place"
+        );
+        assert_eq!(
+            err("name = \"x\"\n[set]\n\"reaching.k1\" = 3\n[grid]\n\"reaching.k1[0]\" = [1, 2]\n"),
+            "test.toml:5: block `main`, axis `reaching.k1[0]`: `reaching.k1[0]` is also set by `reaching.k1` in `set` (line 3); set each parameter in one place"
+        );
+        // Two different elements of one vector are distinct parameters.
+        let s = parse("name = \"x\"\n[grid]\n\"reaching.k1[0]\" = [1, 2]\n\"reaching.k1[1]\" = [3, 4]\n").unwrap();
+        assert_eq!(s.scenario(1).unwrap().reaching.k1, [1.0, 4.0]);
+        // A block may override `[base]`.
+        assert_eq!(
+            parse("name = \"x\"\n[base]\n\"fault.onset\" = 3\n[grid]\n\"fault.onset\" = [5]\n")
+                .unwrap()
+                .scenario(0)
+                .unwrap()
+                .fault
+                .onset,
+            5.0
         );
     }
 
