@@ -134,3 +134,49 @@ fn saturation_bounds_the_applied_torque_that_plant_and_observer_see() {
         assert_eq!(s.applied, expected);
     }
 }
+
+#[test]
+fn fosmc_sta_matches_an_independent_evaluation_of_its_surface_and_dynamics() {
+    // The proposed controller, checked against quantities recomputed from its own trace
+    // with the direct O(n²) Grünwald–Letnikov formula and a separately integrated ν:
+    //   s[n] = e[n] + λ D^(α−1) g(e)[n],
+    //   (s[n+1] − s[n]) / h = Δη̇_c + λ Δ(D^α g) − u_r[n] + φ̂[n] − φ[n],
+    //   u_r = K1 |s|^½ σ(s) + ν,  ν[n+1] = ν[n] + h K2 σ(s[n]).
+    use wmr_controller::fractional::grunwald_letnikov;
+    let fault = FaultParams { onset: 1.0, bias: [0.0, 0.0], ..FaultParams::default() };
+    let exp = experiment(Trajectory::Eight, fault, 2.0);
+    let params = ControllerParams::default();
+    let (alpha, eps, lambda) = (params.surface.alpha, params.surface.epsilon, params.surface.lambda);
+    let (k1, k2, beta) = (params.reaching.k1, params.reaching.k2, params.reaching.width);
+    let mut law = SmcController::new(Preset::FosmcSta, &params, &exp, Default::default());
+    let mut rec = Recorder::default();
+    simulate(&exp, &mut law, &mut rec);
+    let h = exp.solver.step;
+    let samples = &rec.0;
+    for i in 0..2 {
+        let e: Vec<f64> = samples.iter().map(|s| s.command.velocity_command[i] - s.measurement.velocity[i]).collect();
+        let g: Vec<f64> = e.iter().map(|x| x.abs().powf(eps).copysign(*x)).collect();
+        let integral = grunwald_letnikov(alpha - 1.0, h, &g);
+        let derivative = grunwald_letnikov(alpha, h, &g);
+        let s: Vec<f64> = samples.iter().map(|x| x.command.surface[i]).collect();
+        let sigma = |x: f64| (x / (2.0 * beta)).tanh();
+        let mut nu = 0.0;
+        for n in 0..samples.len() - 1 {
+            let expected_s = e[n] + lambda[i] * integral[n];
+            assert!((s[n] - expected_s).abs() < 1e-9 * expected_s.abs().max(1.0), "s at step {n}, channel {i}");
+            let u_r = k1[i] * s[n].abs().sqrt() * sigma(s[n]) + nu;
+            if n >= 1 {
+                let eta_c_dot = |m: usize| {
+                    (samples[m].command.velocity_command[i] - samples[m - 1].command.velocity_command[i]) / h
+                };
+                let lhs = (s[n + 1] - s[n]) / h;
+                let rhs = eta_c_dot(n + 1) - eta_c_dot(n) + lambda[i] * (derivative[n + 1] - derivative[n]) - u_r
+                    + samples[n].command.fault_estimate[i]
+                    - samples[n].fault[i];
+                let scale = lhs.abs().max(u_r.abs()).max(1.0);
+                assert!((lhs - rhs).abs() < 1e-6 * scale, "step {n}, channel {i}: {lhs} vs {rhs}");
+            }
+            nu += h * k2[i] * sigma(s[n]);
+        }
+    }
+}
