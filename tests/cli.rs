@@ -316,3 +316,15 @@ fn run_says_when_an_integral_preset_ignores_the_fractional_order() {
         wmr(&["run", "--json", "--preset", "fosmc-sta", "--set", "surface.alpha=0.6", "--set", "solver.duration=1"]);
     assert!(stderr(&out).is_empty(), "{}", stderr(&out));
 }
+
+#[test]
+fn params_lists_every_path_with_default_unit_and_meaning() {
+    let out = wmr(&["params"]);
+    assert!(out.status.success());
+    let text = stdout(&out);
+    assert_eq!(text.lines().count(), 1 + 38);
+    let alpha = text.lines().find(|l| l.starts_with("surface.alpha ")).unwrap();
+    assert!(alpha.contains(" 0.5 ") && alpha.contains("fractional order α"), "{alpha}");
+    let onset = text.lines().find(|l| l.starts_with("fault.onset ")).unwrap();
+    assert!(onset.contains(" 10.0 ") && onset.contains(" s ") && onset.contains("fault onset T_f"), "{onset}");
+}

@@ -295,8 +295,9 @@ fn human(seconds: f64) -> String {
 
 fn params() -> Result<ExitCode> {
     let mut out = String::new();
-    for (path, default) in Scenario::leaf_paths() {
-        writeln!(out, "{path:<26} {default}")?;
+    writeln!(out, "{:<25} {:<15} {:<11} meaning", "path", "default", "unit")?;
+    for ((path, default), (_, unit, meaning)) in Scenario::leaf_paths().into_iter().zip(scenario::PARAMETERS) {
+        writeln!(out, "{path:<25} {:<15} {unit:<11} {meaning}", default.to_string())?;
     }
     print!("{out}");
     Ok(ExitCode::SUCCESS)

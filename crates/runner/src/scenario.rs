@@ -220,6 +220,49 @@ impl Scenario {
     }
 }
 
+/// Unit and meaning of every leaf path of [`Scenario`], in declaration order (a test
+/// keeps it in step with the struct).
+pub const PARAMETERS: [(&str, &str, &str); 38] = [
+    ("preset", "", "controller: ismc, ismc-era, ismc-sta, fosmc, fosmc-era, fosmc-sta"),
+    ("trajectory", "", "reference: circle, eight, lemniscate"),
+    ("plant.mass", "kg", "robot mass m"),
+    ("plant.inertia", "kg·m²", "moment of inertia I"),
+    ("plant.half_track", "m", "wheel to symmetry axis R"),
+    ("plant.wheel_radius", "m", "wheel radius r"),
+    ("plant.torque_limit", "N·m", "actuator saturation τ_max per wheel (null: none)"),
+    ("initial.pose", "m, m, rad", "robot initial pose [x, y, θ]"),
+    ("initial.velocity", "m/s, rad/s", "robot initial velocities [v, ω]"),
+    ("reference.speed", "m/s", "v_r of circle and eight"),
+    ("reference.turn_rate", "rad/s", "ω_r of the circle, ω0 of the eight"),
+    ("reference.amplitude", "m", "lemniscate amplitude A"),
+    ("reference.frequency", "rad/s", "lemniscate angular frequency Ω"),
+    ("kinematic.k1", "1/s", "backstepping gain on x_e"),
+    ("kinematic.k2", "1/m²", "backstepping gain on v_r y_e"),
+    ("kinematic.k3", "1/s", "backstepping gain on sin θ_e"),
+    ("surface.alpha", "", "fractional order α in [0, 1) (0 for integral presets)"),
+    ("surface.epsilon", "", "power ε of the error in g(e) (1 for integral presets)"),
+    ("surface.lambda", "1/s", "surface gain λ [v, ω]"),
+    ("surface.method", "", "fractional operator: gl-full"),
+    ("reaching.k", "", "switching gain K [v, ω] (constant, exponential)"),
+    ("reaching.q", "1/s", "proportional gain Q [v, ω] (exponential)"),
+    ("reaching.k1", "", "super-twisting gain K1 [v, ω]"),
+    ("reaching.k2", "", "super-twisting gain K2 [v, ω]"),
+    ("reaching.switching", "", "switching function: sigmoid (S-function) or sign"),
+    ("reaching.width", "", "S-function boundary width β"),
+    ("observer.enabled", "", "fault observer on or off"),
+    ("observer.gain", "1/s", "observer gain L [v, ω], h·L < 2"),
+    ("fault.enabled", "", "actuator fault on or off"),
+    ("fault.onset", "s", "fault onset T_f"),
+    ("fault.loss", "", "loss of effectiveness ρ [right, left] in [0, 1)"),
+    ("fault.bias", "N·m", "bias amplitude b [right, left]"),
+    ("fault.frequency", "rad/s", "bias angular frequency w"),
+    ("fault.ramp", "s", "ramp-in time of the fault (0: abrupt)"),
+    ("solver.step", "s", "control period h"),
+    ("solver.duration", "s", "simulated duration T"),
+    ("solver.divergence_bound", "m", "position error that ends a run as diverged"),
+    ("solver.recovery_band", "m", "band for the recovery time"),
+];
+
 /// A parsed dotted path: the keys and an optional element index.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct FieldPath {
@@ -481,6 +524,13 @@ mod tests {
         let mut short = fractional.clone();
         short.solver.duration = 3.0;
         assert!((short.relative_cost() / 3000.0 - 5.2).abs() < 1e-9, "the quadratic term shrinks with N");
+    }
+
+    #[test]
+    fn the_parameter_table_matches_the_struct() {
+        let paths: Vec<String> = Scenario::leaf_paths().into_iter().map(|(p, _)| p).collect();
+        let documented: Vec<&str> = PARAMETERS.iter().map(|(p, _, _)| *p).collect();
+        assert_eq!(paths, documented);
     }
 
     #[test]
