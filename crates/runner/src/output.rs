@@ -224,11 +224,6 @@ impl ResultsWriter {
         Ok(Self { writer, schema, columns, pending: Vec::new(), path: path.to_owned(), partial, rows: 0 })
     }
 
-    /// The table's schema.
-    pub fn schema(&self) -> SchemaRef {
-        self.schema.clone()
-    }
-
     /// Adds one row; rows are written in the order given.
     pub fn push(&mut self, row: ResultRow) -> Result<(), parquet::errors::ParquetError> {
         self.pending.push(row);
@@ -236,11 +231,6 @@ impl ResultsWriter {
             self.flush_batch()?;
         }
         Ok(())
-    }
-
-    /// Rows written so far.
-    pub fn rows(&self) -> u64 {
-        self.rows + self.pending.len() as u64
     }
 
     fn flush_batch(&mut self) -> Result<(), parquet::errors::ParquetError> {
