@@ -135,7 +135,7 @@ fn run_config_file_and_bad_input() {
         ),
         (
             vec!["run", "--trajectory", "square"],
-            "`trajectory`: unknown variant `square`, expected one of `circle`, `eight`, `lemniscate`",
+            "invalid value 'square' for '--trajectory <TRAJECTORY>'\n  [possible values: circle, eight, lemniscate]",
         ),
         (vec!["run", "--set", "surface.alpha"], "--set \"surface.alpha\": expected PATH=VALUE"),
     ] {

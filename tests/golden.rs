@@ -9,7 +9,7 @@ use std::path::Path;
 
 use serde_json::{Map, Value};
 use wmr_controller::Preset;
-use wmr_model::{METRICS, Trajectory};
+use wmr_model::{METRICS, Named, Trajectory};
 use wmr_runner::scenario::Scenario;
 use wmr_runner::simulation::{Status, Workspace, simulate};
 
@@ -82,10 +82,10 @@ fn presets_rank_as_the_golden_numbers_say() {
         for metric in tracking.iter().chain(&post).chain(&["pos_err_max_post", "recovery_time"]) {
             assert_eq!(
                 rank(trajectory, metric),
-                [Preset::FosmcSta, Preset::IsmcEra, Preset::IsmcSta, Preset::Ismc],
+                [Preset::FOSMC_STA, Preset::ISMC_ERA, Preset::ISMC_STA, Preset::ISMC],
                 "{trajectory:?} {metric}"
             );
         }
-        assert_eq!(rank(trajectory, "chatter_right").last(), Some(&Preset::FosmcSta), "{trajectory:?}");
+        assert_eq!(rank(trajectory, "chatter_right").last(), Some(&Preset::FOSMC_STA), "{trajectory:?}");
     }
 }

@@ -11,7 +11,7 @@ use arrow_array::types::{Float64Type, UInt64Type};
 use arrow_array::{Array, RecordBatch};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use wmr_model::METRICS;
-use wmr_runner::execute::{ExecuteOptions, Progress, execute};
+use wmr_runner::execute::{ExecuteOptions, execute};
 use wmr_runner::output::{ResultRow, ResultsWriter, param_columns};
 use wmr_runner::simulation::{Status, Workspace, simulate};
 use wmr_runner::sweep::{DEFAULT_MAX_RUNS, Sweep};
@@ -53,10 +53,10 @@ fn sweep() -> Sweep {
 }
 
 fn run_rows(sweep: &Sweep, threads: usize) -> Vec<ResultRow> {
-    let columns = param_columns(&sweep.varied_paths());
+    let columns = param_columns(&sweep.varied());
     let mut rows = Vec::new();
-    let options = ExecuteOptions { threads, progress: Progress::Quiet };
-    let summary = execute(sweep, &columns, &mut rows, options, &AtomicBool::new(false)).unwrap();
+    let options = ExecuteOptions { threads };
+    let summary = execute(sweep, &columns, &mut rows, options, &AtomicBool::new(false), &mut ()).unwrap();
     assert_eq!((summary.written, summary.total, summary.interrupted), (sweep.len(), sweep.len(), false));
     rows
 }
@@ -129,7 +129,7 @@ fn arrow_select_concat(schema: &arrow_schema::SchemaRef, batches: &[RecordBatch]
 #[test]
 fn parquet_round_trip_matches_single_runs() {
     let sweep = sweep();
-    let columns = param_columns(&sweep.varied_paths());
+    let columns = param_columns(&sweep.varied());
     let names: Vec<&str> = columns.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(
         names,
@@ -150,8 +150,8 @@ fn parquet_round_trip_matches_single_runs() {
     meta.insert("wmr.sweep".to_owned(), "{\"name\":\"e2e\"}".to_owned());
     let mut writer = ResultsWriter::create(&path, columns.clone(), meta).unwrap();
     assert!(dir.join("runs.parquet.partial").exists() && !path.exists(), "written under a temporary name");
-    let options = ExecuteOptions { threads: 2, progress: Progress::Quiet };
-    execute(&sweep, &columns, &mut writer, options, &AtomicBool::new(false)).unwrap();
+    let options = ExecuteOptions { threads: 2 };
+    execute(&sweep, &columns, &mut writer, options, &AtomicBool::new(false), &mut ()).unwrap();
     writer.finish(&[("wmr.manifest".to_owned(), "{}".to_owned())]).unwrap();
     assert!(path.exists() && !dir.join("runs.parquet.partial").exists());
 

@@ -2,7 +2,7 @@
 //! robot frame and the velocity commands `η_c = [v_c, ω_c]` that drive it to zero.
 
 use serde::{Deserialize, Serialize};
-use wmr_model::{Measurement, Violations, positive, wrap_angle};
+use wmr_model::{Field, Measurement, Parameters, Slot, positive, wrap_angle};
 
 /// Gains of the kinematic law. Defaults `k1 = 5`, `k2 = 10`, `k3 = 5` (DEFAULTS.md).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -22,13 +22,18 @@ impl Default for KinematicGains {
     }
 }
 
-impl KinematicGains {
-    /// Records every gain that is not positive, under the table name `table`.
-    pub fn validate(&self, table: &str, out: &mut Violations) {
-        for (name, v) in [("k1", self.k1), ("k2", self.k2), ("k3", self.k3)] {
-            out.check(positive(v), &format!("{table}.{name}"), v, "a positive gain");
-        }
-    }
+impl Parameters for KinematicGains {
+    const FIELDS: &'static [Field<Self>] = &[
+        Field::number("k1", "1/s", "backstepping gain on x_e", (positive, "a positive gain"), |s| {
+            Slot::Real(&mut s.k1)
+        }),
+        Field::number("k2", "1/m²", "backstepping gain on v_r y_e", (positive, "a positive gain"), |s| {
+            Slot::Real(&mut s.k2)
+        }),
+        Field::number("k3", "1/s", "backstepping gain on sin θ_e", (positive, "a positive gain"), |s| {
+            Slot::Real(&mut s.k3)
+        }),
+    ];
 }
 
 /// Pose error `[x_e, y_e, θ_e]` in the robot's body frame (paper eq. 13), `θ_e` wrapped

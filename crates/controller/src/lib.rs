@@ -21,7 +21,7 @@
 //!     solver: wmr_model::SolverParams { duration: 2.0, ..Default::default() },
 //! };
 //! let params = ControllerParams::default();
-//! let mut law = SmcController::new(Preset::FosmcSta, &params, &experiment, Default::default());
+//! let mut law = SmcController::new(Preset::FOSMC_STA, &params, &experiment, Default::default());
 //! let outcome = simulate(&experiment, &mut law, &mut NoProbe);
 //! assert_eq!(outcome.termination, Termination::Completed);
 //! ```

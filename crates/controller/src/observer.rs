@@ -3,7 +3,7 @@
 //! integrated with forward Euler at the control rate.
 
 use serde::{Deserialize, Serialize};
-use wmr_model::{PlantParams, Violations, positive};
+use wmr_model::{CHANNELS, Field, Parameters, PlantParams, Slot, Violations, positive};
 
 /// Parameters of the fault observer.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -22,20 +22,35 @@ impl Default for ObserverParams {
 }
 
 impl ObserverParams {
-    /// Records every parameter outside its range, under the table name `table`; `step`
-    /// is the control period, which bounds the gain for stability.
-    pub fn validate(&self, table: &str, step: f64, out: &mut Violations) {
-        let path = format!("{table}.gain");
-        out.check_each(&self.gain, positive, &path, "a positive observer gain");
+    /// Records a gain that makes the explicit update unstable at the control period
+    /// `step` (`h·l ≥ 2`), under the table name `table`.
+    pub fn check_stability(&self, table: &str, step: f64, out: &mut Violations) {
+        if !positive(step) {
+            return;
+        }
         for (i, &l) in self.gain.iter().enumerate() {
             out.check(
                 !(positive(l) && l * step >= 2.0),
-                &format!("{path}[{i}]"),
+                &format!("{table}.gain[{i}]"),
                 l,
                 &format!("a gain below 2 / step = {} for a stable explicit update (h·l < 2)", 2.0 / step),
             );
         }
     }
+}
+
+impl Parameters for ObserverParams {
+    const FIELDS: &'static [Field<Self>] = &[
+        Field::other("enabled", "fault observer on or off", |s| Slot::Switch(&mut s.enabled)),
+        Field::vector(
+            "gain",
+            "1/s",
+            "observer gain L [v, ω], h·L < 2",
+            CHANNELS,
+            (positive, "a positive observer gain"),
+            |s| Slot::Vector(&mut s.gain),
+        ),
+    ];
 }
 
 /// The observer's running state.
@@ -114,7 +129,7 @@ mod tests {
     #[test]
     fn stability_bound_is_enforced() {
         let mut v = Violations::default();
-        ObserverParams { enabled: true, gain: [20.0, 2500.0] }.validate("observer", 1e-3, &mut v);
+        ObserverParams { enabled: true, gain: [20.0, 2500.0] }.check_stability("observer", 1e-3, &mut v);
         assert_eq!(v.0.len(), 1);
         assert_eq!(v.0[0].path, "observer.gain[1]");
     }

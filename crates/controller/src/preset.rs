@@ -1,108 +1,94 @@
-//! Named controllers: a preset is a surface kind paired with a reaching law. The paper's
-//! four are `ismc`, `ismc-era`, `ismc-sta` and `fosmc-sta`; the other two pairings are
-//! named by the same rule (`ismc`/`fosmc` + nothing/`-era`/`-sta`).
+//! Named controllers: a preset is a sliding surface paired with a reaching law,
+//! `Preset { surface, reaching }`. Its name follows one rule, the surface's stem and the
+//! law's suffix — `ismc` / `fosmc` + nothing / `-era` / `-sta` — so the paper's four
+//! (`ismc`, `ismc-era`, `ismc-sta`, `fosmc-sta`) and the other pairings (`fosmc`,
+//! `fosmc-era`) are aliases of their pairs, and a new reaching law or surface is named in
+//! every pairing without a new list.
 
-use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
+
+use wmr_model::Named;
 
 use crate::reaching::ReachingKind;
 use crate::surface::SurfaceKind;
 
 /// A surface kind paired with a reaching law.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Preset {
-    /// Integral surface, constant reaching law (paper: ISMC).
-    Ismc,
-    /// Integral surface, exponential reaching law (paper: ISMC + ERA).
-    IsmcEra,
-    /// Integral surface, super-twisting (paper: ISMC + STA).
-    IsmcSta,
-    /// Fractional surface, constant reaching law.
-    Fosmc,
-    /// Fractional surface, exponential reaching law.
-    FosmcEra,
-    /// Fractional surface, super-twisting (paper: FOSMC + STA, the proposed method).
-    FosmcSta,
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Preset {
+    /// The sliding surface.
+    pub surface: SurfaceKind,
+    /// The reaching law.
+    pub reaching: ReachingKind,
 }
 
 impl Preset {
+    /// Integral surface, constant reaching law (paper: ISMC).
+    pub const ISMC: Preset = Preset { surface: SurfaceKind::Integral, reaching: ReachingKind::Constant };
+    /// Integral surface, exponential reaching law (paper: ISMC + ERA).
+    pub const ISMC_ERA: Preset = Preset { surface: SurfaceKind::Integral, reaching: ReachingKind::Exponential };
+    /// Integral surface, super-twisting (paper: ISMC + STA).
+    pub const ISMC_STA: Preset = Preset { surface: SurfaceKind::Integral, reaching: ReachingKind::SuperTwisting };
+    /// Fractional surface, super-twisting (paper: FOSMC + STA, the proposed method).
+    pub const FOSMC_STA: Preset = Preset { surface: SurfaceKind::Fractional, reaching: ReachingKind::SuperTwisting };
+
     /// The paper's four controllers, in the paper's order.
-    pub const PAPER: [Preset; 4] = [Preset::Ismc, Preset::IsmcEra, Preset::IsmcSta, Preset::FosmcSta];
+    pub const PAPER: [Preset; 4] = [Preset::ISMC, Preset::ISMC_ERA, Preset::ISMC_STA, Preset::FOSMC_STA];
 
-    /// Every preset.
-    pub const ALL: [Preset; 6] =
-        [Preset::Ismc, Preset::IsmcEra, Preset::IsmcSta, Preset::Fosmc, Preset::FosmcEra, Preset::FosmcSta];
-
-    /// The preset's surface kind.
-    pub fn surface(self) -> SurfaceKind {
-        match self {
-            Preset::Ismc | Preset::IsmcEra | Preset::IsmcSta => SurfaceKind::Integral,
-            Preset::Fosmc | Preset::FosmcEra | Preset::FosmcSta => SurfaceKind::Fractional,
-        }
+    /// Every pairing of a surface and a reaching law: surfaces slowest, in the order of
+    /// [`SurfaceKind::ALL`] and [`ReachingKind::ALL`].
+    pub fn all() -> Vec<Preset> {
+        SurfaceKind::ALL
+            .iter()
+            .flat_map(|&surface| ReachingKind::ALL.iter().map(move |&reaching| Preset { surface, reaching }))
+            .collect()
     }
 
-    /// The preset's reaching law.
-    pub fn reaching(self) -> ReachingKind {
-        match self {
-            Preset::Ismc | Preset::Fosmc => ReachingKind::Constant,
-            Preset::IsmcEra | Preset::FosmcEra => ReachingKind::Exponential,
-            Preset::IsmcSta | Preset::FosmcSta => ReachingKind::SuperTwisting,
-        }
-    }
-
-    /// The preset built from a surface kind and a reaching law.
-    pub fn from_parts(surface: SurfaceKind, reaching: ReachingKind) -> Self {
-        *Self::ALL.iter().find(|p| p.surface() == surface && p.reaching() == reaching).expect("all six pairs are named")
-    }
-
-    /// The name used in configuration files and tables.
-    pub fn name(self) -> &'static str {
-        match self {
-            Preset::Ismc => "ismc",
-            Preset::IsmcEra => "ismc-era",
-            Preset::IsmcSta => "ismc-sta",
-            Preset::Fosmc => "fosmc",
-            Preset::FosmcEra => "fosmc-era",
-            Preset::FosmcSta => "fosmc-sta",
-        }
-    }
-
-    /// The paper's label, for reports.
-    pub fn label(self) -> &'static str {
-        match self {
-            Preset::Ismc => "ISMC",
-            Preset::IsmcEra => "ISMC+ERA",
-            Preset::IsmcSta => "ISMC+STA",
-            Preset::Fosmc => "FOSMC",
-            Preset::FosmcEra => "FOSMC+ERA",
-            Preset::FosmcSta => "FOSMC+STA",
-        }
+    /// The label used in reports and in the paper: `ISMC+ERA`, `FOSMC+STA`.
+    pub fn label(self) -> String {
+        format!("{}{}", self.surface.preset_stem().1, self.reaching.preset_suffix().1)
     }
 }
+
+impl Named for Preset {
+    fn variants() -> Vec<Self> {
+        Preset::all()
+    }
+
+    fn name(self) -> Cow<'static, str> {
+        Cow::Owned(format!("{}{}", self.surface.preset_stem().0, self.reaching.preset_suffix().0))
+    }
+}
+
+wmr_model::by_name!(Preset);
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn every_pairing_round_trips() {
-        for p in Preset::ALL {
-            assert_eq!(Preset::from_parts(p.surface(), p.reaching()), p);
-            let json = serde_json_like(p);
-            assert_eq!(json, p.name());
-        }
+    fn names_and_labels_follow_the_rule() {
+        let names: Vec<String> = Preset::names();
+        assert_eq!(names, ["ismc", "ismc-era", "ismc-sta", "fosmc", "fosmc-era", "fosmc-sta"]);
+        let labels: Vec<String> = Preset::all().into_iter().map(Preset::label).collect();
+        assert_eq!(labels, ["ISMC", "ISMC+ERA", "ISMC+STA", "FOSMC", "FOSMC+ERA", "FOSMC+STA"]);
+        assert_eq!(Preset::PAPER.map(|p| p.name().into_owned()), ["ismc", "ismc-era", "ismc-sta", "fosmc-sta"]);
     }
 
-    fn serde_json_like(p: Preset) -> String {
-        // The serde name must equal `name()`: the kebab-case rename of the variant.
-        let debug = format!("{p:?}");
-        let mut out = String::new();
-        for (i, c) in debug.chars().enumerate() {
-            if c.is_uppercase() && i > 0 {
-                out.push('-');
-            }
-            out.push(c.to_ascii_lowercase());
+    #[test]
+    fn every_preset_round_trips_through_serde_and_from_str() {
+        for p in Preset::all() {
+            let json = serde_json::to_string(&p).unwrap();
+            assert_eq!(json, format!("\"{}\"", p.name()));
+            assert_eq!(serde_json::from_str::<Preset>(&json).unwrap(), p);
+            assert_eq!(p.name().parse::<Preset>().unwrap(), p);
+            assert_eq!(p.to_string(), p.name());
         }
-        out
+        let err = serde_json::from_str::<Preset>("\"pid\"").unwrap_err().to_string();
+        assert!(
+            err.starts_with(
+                "unknown variant `pid`, expected one of `ismc`, `ismc-era`, `ismc-sta`, `fosmc`, `fosmc-era`, `fosmc-sta`"
+            ),
+            "{err}"
+        );
     }
 }

@@ -1,12 +1,13 @@
 //! Reaching laws (MODEL.md §5.2): the term `u_r` of the control that drives the sliding
 //! variable to zero, `ṡ ≈ −u_r`, with the `sign` or S-function switching function.
 
+use std::borrow::Cow;
+
 use serde::{Deserialize, Serialize};
-use wmr_model::{Violations, positive};
+use wmr_model::{CHANNELS, Field, Named, Parameters, Range, Slot, positive};
 
 /// Which reaching law the controller uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ReachingKind {
     /// Isokinetic: `u_r = K ⊙ σ(s)` (the paper's ISMC).
     Constant,
@@ -16,15 +17,57 @@ pub enum ReachingKind {
     SuperTwisting,
 }
 
+impl ReachingKind {
+    /// Every reaching law, in a stable order (the order of the presets).
+    pub const ALL: [ReachingKind; 3] = [ReachingKind::Constant, ReachingKind::Exponential, ReachingKind::SuperTwisting];
+
+    /// The suffix of a preset name (`ismc` + `-sta`) and of its label (`ISMC` + `+STA`).
+    pub fn preset_suffix(self) -> (&'static str, &'static str) {
+        match self {
+            ReachingKind::Constant => ("", ""),
+            ReachingKind::Exponential => ("-era", "+ERA"),
+            ReachingKind::SuperTwisting => ("-sta", "+STA"),
+        }
+    }
+}
+
+impl Named for ReachingKind {
+    fn variants() -> Vec<Self> {
+        Self::ALL.to_vec()
+    }
+    fn name(self) -> Cow<'static, str> {
+        Cow::Borrowed(match self {
+            ReachingKind::Constant => "constant",
+            ReachingKind::Exponential => "exponential",
+            ReachingKind::SuperTwisting => "super-twisting",
+        })
+    }
+}
+
+wmr_model::by_name!(ReachingKind);
+
 /// The switching function `σ`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Switching {
     /// `sign(x)` (0 at 0).
     Sign,
     /// The paper's S-function (eq. 27): `(1 − e^(−x/β)) / (1 + e^(−x/β)) = tanh(x / 2β)`.
     Sigmoid,
 }
+
+impl Named for Switching {
+    fn variants() -> Vec<Self> {
+        vec![Switching::Sign, Switching::Sigmoid]
+    }
+    fn name(self) -> Cow<'static, str> {
+        Cow::Borrowed(match self {
+            Switching::Sign => "sign",
+            Switching::Sigmoid => "sigmoid",
+        })
+    }
+}
+
+wmr_model::by_name!(Switching);
 
 impl Switching {
     /// `σ(x)` with boundary width `width` (β; unused by `sign`).
@@ -69,16 +112,27 @@ impl Default for ReachingParams {
     }
 }
 
-impl ReachingParams {
-    /// Records every parameter outside its range, under the table name `table`.
-    pub fn validate(&self, table: &str, out: &mut Violations) {
-        let p = |name: &str| format!("{table}.{name}");
-        for (name, v) in [("k", &self.k), ("q", &self.q), ("k1", &self.k1), ("k2", &self.k2)] {
-            out.check_each(v, positive, &p(name), "a positive gain");
-        }
-        out.check(positive(self.width), &p("width"), self.width, "a positive boundary width β");
-    }
+impl Parameters for ReachingParams {
+    const FIELDS: &'static [Field<Self>] = &[
+        Field::vector("k", "", "switching gain K [v, ω] (constant, exponential)", CHANNELS, GAIN, |s| {
+            Slot::Vector(&mut s.k)
+        }),
+        Field::vector("q", "1/s", "proportional gain Q [v, ω] (exponential)", CHANNELS, GAIN, |s| {
+            Slot::Vector(&mut s.q)
+        }),
+        Field::vector("k1", "", "super-twisting gain K1 [v, ω]", CHANNELS, GAIN, |s| Slot::Vector(&mut s.k1)),
+        Field::vector("k2", "", "super-twisting gain K2 [v, ω]", CHANNELS, GAIN, |s| Slot::Vector(&mut s.k2)),
+        Field::other("switching", "switching function: sigmoid (S-function) or sign", |s| {
+            Slot::Choice(&mut s.switching)
+        }),
+        Field::number("width", "", "S-function boundary width β", (positive, "a positive boundary width β"), |s| {
+            Slot::Real(&mut s.width)
+        }),
+    ];
 }
+
+/// The range of every reaching gain.
+const GAIN: Range = (positive, "a positive gain");
 
 /// The running state of a reaching law over one simulation.
 #[derive(Debug, Clone, Copy)]

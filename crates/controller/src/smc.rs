@@ -6,7 +6,7 @@
 //! ```
 
 use serde::{Deserialize, Serialize};
-use wmr_model::{Command, Experiment, FeedbackLaw, Measurement, PlantParams, Violations};
+use wmr_model::{Command, Experiment, FeedbackLaw, Measurement, PlantParams};
 
 use crate::fractional::FractionalIntegral;
 use crate::kinematic::{KinematicGains, velocity_command};
@@ -27,16 +27,6 @@ pub struct ControllerParams {
     pub reaching: ReachingParams,
     /// Fault observer.
     pub observer: ObserverParams,
-}
-
-impl ControllerParams {
-    /// Records every parameter outside its range; `step` is the control period.
-    pub fn validate(&self, step: f64, out: &mut Violations) {
-        self.kinematic.validate("kinematic", out);
-        self.surface.validate("surface", out);
-        self.reaching.validate("reaching", out);
-        self.observer.validate("observer", step, out);
-    }
 }
 
 /// Buffers a controller can hand to the next run so that a sweep allocates its
@@ -68,8 +58,8 @@ impl SmcController {
             plant: experiment.plant,
             gains: params.kinematic,
             h,
-            surface: Surface::new(preset.surface(), &params.surface, h, steps, buffers.integral),
-            reaching: ReachingLaw::new(preset.reaching(), &params.reaching),
+            surface: Surface::new(preset.surface, &params.surface, h, steps, buffers.integral),
+            reaching: ReachingLaw::new(preset.reaching, &params.reaching),
             observer: FaultObserver::new(&params.observer, experiment.initial.velocity),
             previous_command: None,
             last_s: [0.0; 2],

@@ -2,19 +2,56 @@
 //! power-law error `g(e) = |e|^ε sign(e)`. The integral surface is the special case
 //! `α = 0`, `ε = 1`, `s = e + λ ∫ e dt`.
 
+use std::borrow::Cow;
+
 use serde::{Deserialize, Serialize};
-use wmr_model::{Violations, positive};
+use wmr_model::{CHANNELS, Field, Named, Parameters, Slot, positive};
 
 use crate::fractional::{FractionalIntegral, FractionalMethod};
 
 /// Which sliding surface the controller uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum SurfaceKind {
     /// Integer-order integral surface (`α = 0`, `ε = 1`): the paper's ISMC family.
     Integral,
     /// Fractional-order surface (`0 ≤ α < 1`, `ε > 0`): the paper's FOSMC.
     Fractional,
+}
+
+impl SurfaceKind {
+    /// Every surface kind, in a stable order (the order of the presets).
+    pub const ALL: [SurfaceKind; 2] = [SurfaceKind::Integral, SurfaceKind::Fractional];
+
+    /// The stem of a preset name (`ismc`, `fosmc`) and of its label (`ISMC`, `FOSMC`).
+    pub fn preset_stem(self) -> (&'static str, &'static str) {
+        match self {
+            SurfaceKind::Integral => ("ismc", "ISMC"),
+            SurfaceKind::Fractional => ("fosmc", "FOSMC"),
+        }
+    }
+}
+
+impl Named for SurfaceKind {
+    fn variants() -> Vec<Self> {
+        Self::ALL.to_vec()
+    }
+    fn name(self) -> Cow<'static, str> {
+        Cow::Borrowed(match self {
+            SurfaceKind::Integral => "integral",
+            SurfaceKind::Fractional => "fractional",
+        })
+    }
+}
+
+wmr_model::by_name!(SurfaceKind);
+
+impl Named for FractionalMethod {
+    fn variants() -> Vec<Self> {
+        vec![FractionalMethod::GlFull]
+    }
+    fn name(self) -> Cow<'static, str> {
+        Cow::Borrowed(self.name())
+    }
 }
 
 /// Parameters of the sliding surface.
@@ -37,15 +74,35 @@ impl Default for SurfaceParams {
     }
 }
 
-impl SurfaceParams {
-    /// Records every parameter outside its range, under the table name `table`.
-    pub fn validate(&self, table: &str, out: &mut Violations) {
-        let p = |name: &str| format!("{table}.{name}");
-        out.check((0.0..1.0).contains(&self.alpha), &p("alpha"), self.alpha, "a fractional order α with 0 ≤ α < 1");
-        out.check(positive(self.epsilon), &p("epsilon"), self.epsilon, "a positive power ε");
-        out.check_each(&self.lambda, positive, &p("lambda"), "a positive surface gain");
-    }
+impl Parameters for SurfaceParams {
+    const FIELDS: &'static [Field<Self>] = &[
+        Field::number(
+            "alpha",
+            "",
+            "fractional order α in [0, 1) (0 for integral presets)",
+            (|a| (0.0..1.0).contains(&a), "a fractional order α with 0 ≤ α < 1"),
+            |s| Slot::Real(&mut s.alpha),
+        ),
+        Field::number(
+            "epsilon",
+            "",
+            "power ε of the error in g(e) (1 for integral presets)",
+            (positive, "a positive power ε"),
+            |s| Slot::Real(&mut s.epsilon),
+        ),
+        Field::vector(
+            "lambda",
+            "1/s",
+            "surface gain λ [v, ω]",
+            CHANNELS,
+            (positive, "a positive surface gain"),
+            |s| Slot::Vector(&mut s.lambda),
+        ),
+        Field::other("method", "evaluation method of the fractional operator", |s| Slot::Choice(&mut s.method)),
+    ];
+}
 
+impl SurfaceParams {
     /// `(α, ε)` as the given surface kind uses them.
     pub fn effective_order(&self, kind: SurfaceKind) -> (f64, f64) {
         match kind {

@@ -62,7 +62,7 @@ fn allocations_of_a_run(preset: Preset, duration: f64, buffers: ControllerBuffer
 
 #[test]
 fn steps_allocate_nothing_and_buffers_are_reused() {
-    for preset in Preset::ALL {
+    for preset in Preset::all() {
         let (short, buffers) = allocations_of_a_run(preset, 1.0, ControllerBuffers::default());
         let (long, buffers) = allocations_of_a_run(preset, 4.0, buffers);
         let (reused, _) = allocations_of_a_run(preset, 4.0, buffers);

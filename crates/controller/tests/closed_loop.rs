@@ -1,7 +1,10 @@
 //! Closed-loop behaviour of every preset on the references (MODEL.md §4–§7).
 
 use wmr_controller::{ControllerParams, Preset, SmcController};
-use wmr_model::{Experiment, FaultParams, Probe, SolverParams, StepSample, Termination, Trajectory, simulate};
+use wmr_model::{
+    Experiment, FaultParams, MetricsAccumulator, Named, Probe, SolverParams, StepSample, Termination, Trajectory,
+    simulate,
+};
 
 /// Largest position error over `t ≥ from`.
 struct TailError {
@@ -32,7 +35,7 @@ fn experiment(trajectory: Trajectory, fault: FaultParams, duration: f64) -> Expe
 #[test]
 fn without_fault_every_preset_is_within_a_millimetre_by_ten_seconds_on_the_circle() {
     let exp = experiment(Trajectory::Circle, FaultParams { enabled: false, ..Default::default() }, 12.0);
-    for preset in Preset::ALL {
+    for preset in Preset::all() {
         let mut probe = TailError { from: 10.0, max: 0.0 };
         let mut law = SmcController::new(preset, &ControllerParams::default(), &exp, Default::default());
         let out = simulate(&exp, &mut law, &mut probe);
@@ -46,12 +49,13 @@ fn with_the_paper_fault_every_paper_preset_keeps_tracking_every_reference() {
     for trajectory in Trajectory::ALL {
         let exp = experiment(trajectory, FaultParams::default(), 30.0);
         for preset in Preset::PAPER {
-            let mut probe = TailError { from: 20.0, max: 0.0 };
+            let mut probe = (TailError { from: 20.0, max: 0.0 }, MetricsAccumulator::new(&exp));
             let mut law = SmcController::new(preset, &ControllerParams::default(), &exp, Default::default());
             let out = simulate(&exp, &mut law, &mut probe);
+            let (probe, metrics) = probe;
             assert_eq!(out.termination, Termination::Completed, "{preset:?} on {trajectory:?}");
             assert!(probe.max < 0.05, "{preset:?} on {trajectory:?}: error {} m over the last 10 s", probe.max);
-            let m = out.metrics;
+            let m = metrics.finish();
             println!(
                 "{:10} {:11} ise_x {:.6e} ise_y {:.6e} iae_x {:.6e} iae_y {:.6e} max_post {:.4e} rec {:?} est {:?}",
                 preset.name(),
@@ -89,7 +93,7 @@ fn the_sliding_variable_obeys_its_discrete_dynamics_exactly() {
     let fault = FaultParams { onset: 2.0, bias: [0.0, 0.0], ..FaultParams::default() };
     let exp = experiment(Trajectory::Lemniscate, fault, 4.0);
     let params = ControllerParams::default();
-    let mut law = SmcController::new(Preset::IsmcEra, &params, &exp, Default::default());
+    let mut law = SmcController::new(Preset::ISMC_ERA, &params, &exp, Default::default());
     let mut rec = Recorder::default();
     simulate(&exp, &mut law, &mut rec);
     let h = exp.solver.step;
@@ -122,11 +126,12 @@ fn the_sliding_variable_obeys_its_discrete_dynamics_exactly() {
 fn saturation_bounds_the_applied_torque_that_plant_and_observer_see() {
     let mut exp = experiment(Trajectory::Circle, FaultParams::default(), 15.0);
     exp.plant.torque_limit = Some(3.0);
-    let mut law = SmcController::new(Preset::FosmcSta, &ControllerParams::default(), &exp, Default::default());
-    let mut rec = Recorder::default();
-    let out = simulate(&exp, &mut law, &mut rec);
+    let mut law = SmcController::new(Preset::FOSMC_STA, &ControllerParams::default(), &exp, Default::default());
+    let mut probe = (Recorder::default(), MetricsAccumulator::new(&exp));
+    let out = simulate(&exp, &mut law, &mut probe);
+    let (rec, metrics) = probe;
     assert_eq!(out.termination, Termination::Completed);
-    assert_eq!(out.metrics.tau_peak, 3.0, "the limit is reached and never exceeded");
+    assert_eq!(metrics.finish().tau_peak, 3.0, "the limit is reached and never exceeded");
     let clipped = rec.0.iter().filter(|s| s.command.torque.iter().any(|t| t.abs() > 3.0)).count();
     assert!(clipped > 0, "the commanded torque exceeds the limit at times");
     for s in &rec.0 {
@@ -148,7 +153,7 @@ fn fosmc_sta_matches_an_independent_evaluation_of_its_surface_and_dynamics() {
     let params = ControllerParams::default();
     let (alpha, eps, lambda) = (params.surface.alpha, params.surface.epsilon, params.surface.lambda);
     let (k1, k2, beta) = (params.reaching.k1, params.reaching.k2, params.reaching.width);
-    let mut law = SmcController::new(Preset::FosmcSta, &params, &exp, Default::default());
+    let mut law = SmcController::new(Preset::FOSMC_STA, &params, &exp, Default::default());
     let mut rec = Recorder::default();
     simulate(&exp, &mut law, &mut rec);
     let h = exp.solver.step;

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::params::{Violations, positive};
+use crate::params::{Field, Parameters, Slot, WHEELS, non_negative};
 use crate::plant::PlantParams;
 
 /// Parameters of the actuator fault. Defaults are the paper's eq. 32.
@@ -91,16 +91,45 @@ impl FaultParams {
         let f = self.delivered(t, torque);
         plant.acceleration([f[0] - torque[0], f[1] - torque[1]])
     }
+}
 
-    /// Records every parameter outside its range, under the table name `table`.
-    pub fn validate(&self, table: &str, out: &mut Violations) {
-        let p = |name: &str| format!("{table}.{name}");
-        out.check(self.onset.is_finite() && self.onset >= 0.0, &p("onset"), self.onset, "a time ≥ 0 in s");
-        out.check_each(&self.loss, |r| (0.0..1.0).contains(&r), &p("loss"), "a loss of effectiveness in [0, 1)");
-        out.check_each(&self.bias, f64::is_finite, &p("bias"), "a finite bias amplitude in N·m");
-        out.check(self.frequency.is_finite(), &p("frequency"), self.frequency, "a finite angular frequency in rad/s");
-        out.check(self.ramp == 0.0 || positive(self.ramp), &p("ramp"), self.ramp, "a ramp duration ≥ 0 in s");
-    }
+impl Parameters for FaultParams {
+    const FIELDS: &'static [Field<Self>] = &[
+        Field::other("enabled", "actuator fault on or off", |s| Slot::Switch(&mut s.enabled)),
+        Field::number("onset", "s", "fault onset T_f", (non_negative, "a time ≥ 0 in s"), |s| {
+            Slot::Real(&mut s.onset)
+        }),
+        Field::vector(
+            "loss",
+            "",
+            "loss of effectiveness ρ [right, left] in [0, 1)",
+            WHEELS,
+            (|r| (0.0..1.0).contains(&r), "a loss of effectiveness in [0, 1)"),
+            |s| Slot::Vector(&mut s.loss),
+        ),
+        Field::vector(
+            "bias",
+            "N·m",
+            "bias amplitude b [right, left]",
+            WHEELS,
+            (f64::is_finite, "a finite bias amplitude in N·m"),
+            |s| Slot::Vector(&mut s.bias),
+        ),
+        Field::number(
+            "frequency",
+            "rad/s",
+            "bias angular frequency w",
+            (f64::is_finite, "a finite angular frequency in rad/s"),
+            |s| Slot::Real(&mut s.frequency),
+        ),
+        Field::number(
+            "ramp",
+            "s",
+            "ramp-in time of the fault (0: abrupt)",
+            (non_negative, "a ramp duration ≥ 0 in s"),
+            |s| Slot::Real(&mut s.ramp),
+        ),
+    ];
 }
 
 #[cfg(test)]

@@ -43,8 +43,11 @@ mod stepping;
 
 pub use angle::wrap_angle;
 pub use fault::FaultParams;
-pub use metrics::{METRICS, MetricInfo, Metrics, MetricsAccumulator};
-pub use params::{InvalidParameter, Violations, positive};
+pub use metrics::{Better, METRIC_COUNT, METRICS, MetricInfo, Metrics, MetricsAccumulator};
+pub use params::{
+    CHANNELS, Choice, Field, InvalidParameter, Named, Parameters, Range, Slot, Violations, WHEELS, check_slot,
+    non_negative, normalize_zero, positive, show_number,
+};
 pub use plant::{InitialState, PlantParams, PlantState};
 pub use reference::{RefSample, ReferenceParams, Trajectory};
 pub use stepping::{

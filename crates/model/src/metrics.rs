@@ -1,119 +1,149 @@
 //! Tracking metrics of one run (MODEL.md §8), accumulated step by step with the
 //! rectangle rule so that a run needs no stored time series.
+//!
+//! Every metric is declared once, in the `metrics!` list below: its column name, whether
+//! it can be undefined (post-fault quantities without a fault), unit, direction and
+//! meaning. The [`Metrics`] record, the [`METRICS`] table (column order, docs, `wmr run`'s
+//! table, the direction that `best` and `check` rank by) and [`Metrics::values`] all come
+//! from that list; [`MetricsAccumulator::finish`] must then give each field a value, which
+//! the compiler checks. The accumulator is a [`Probe`] of the step loop.
 
 use crate::fault::FaultParams;
-use crate::stepping::{SolverParams, StepSample};
+use crate::stepping::{Experiment, Probe, StepSample};
 use crate::wrap_angle;
 
-/// Name, unit and meaning of one metric; [`METRICS`] lists them in column order.
+/// Which way a metric improves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Better {
+    /// Smaller values are better (errors, effort, chattering, recovery time).
+    Lower,
+    /// Larger values are better.
+    Higher,
+}
+
+impl Better {
+    /// `lower` or `higher`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Better::Lower => "lower",
+            Better::Higher => "higher",
+        }
+    }
+
+    /// True if `a` is strictly better than `b`.
+    pub fn prefers(self, a: f64, b: f64) -> bool {
+        match self {
+            Better::Lower => a < b,
+            Better::Higher => a > b,
+        }
+    }
+}
+
+/// Name, unit, direction and meaning of one metric; [`METRICS`] lists them in column order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MetricInfo {
     /// Column name.
     pub name: &'static str,
     /// SI unit.
     pub unit: &'static str,
+    /// Which way the metric improves.
+    pub better: Better,
     /// What it measures.
     pub description: &'static str,
+    /// True if the metric can be undefined for a completed run (null in tables).
+    pub optional: bool,
 }
 
-const fn info(name: &'static str, unit: &'static str, description: &'static str) -> MetricInfo {
-    MetricInfo { name, unit, description }
+impl MetricInfo {
+    /// The metric called `name`.
+    pub fn find(name: &str) -> Option<&'static MetricInfo> {
+        METRICS.iter().find(|m| m.name == name)
+    }
 }
 
-/// Every metric, in the order of [`Metrics::values`].
-pub const METRICS: [MetricInfo; 25] = [
-    info("ise_x", "m²·s", "∫ e_x² dt over [0, T], e_x = x_r − x (paper eq. 31)"),
-    info("iae_x", "m·s", "∫ |e_x| dt over [0, T]"),
-    info("itae_x", "m·s²", "∫ t |e_x| dt over [0, T]"),
-    info("ise_y", "m²·s", "∫ e_y² dt over [0, T], e_y = y_r − y"),
-    info("iae_y", "m·s", "∫ |e_y| dt over [0, T]"),
-    info("itae_y", "m·s²", "∫ t |e_y| dt over [0, T]"),
-    info("ise_theta", "rad²·s", "∫ θ_e² dt over [0, T], θ_e = wrap(θ_r − θ)"),
-    info("iae_theta", "rad·s", "∫ |θ_e| dt over [0, T]"),
-    info("itae_theta", "rad·s²", "∫ t |θ_e| dt over [0, T]"),
-    info("ise_x_post", "m²·s", "∫ e_x² dt over the post-fault window [T_f, T]"),
-    info("iae_x_post", "m·s", "∫ |e_x| dt over [T_f, T]"),
-    info("itae_x_post", "m·s²", "∫ t |e_x| dt over [T_f, T] (absolute time t)"),
-    info("ise_y_post", "m²·s", "∫ e_y² dt over [T_f, T]"),
-    info("iae_y_post", "m·s", "∫ |e_y| dt over [T_f, T]"),
-    info("itae_y_post", "m·s²", "∫ t |e_y| dt over [T_f, T] (absolute time t)"),
-    info("ise_v", "m²/s", "∫ (v_c − v)² dt over [0, T], velocity tracking"),
-    info("ise_omega", "rad²/s", "∫ (ω_c − ω)² dt over [0, T], angular-velocity tracking"),
-    info("pos_err_max_post", "m", "max of sqrt(e_x² + e_y²) over [T_f, T]"),
-    info("pos_err_final", "m", "sqrt(e_x² + e_y²) at the last sample t = (N−1) h"),
-    info("recovery_time", "s", "time after T_f until the position error stays below the recovery band (null if never)"),
-    info("effort", "N²·m²·s", "∫ (τ1² + τ2²) dt of the applied torque"),
-    info("tau_peak", "N·m", "max |τ_i| of the applied torque over both wheels"),
-    info("chatter_right", "N·m/s", "Σ |τ1[n] − τ1[n−1]| / T"),
-    info("chatter_left", "N·m/s", "Σ |τ2[n] − τ2[n−1]| / T"),
-    info("fault_est_rms", "m/s² (mixed)", "sqrt(mean |φ − φ̂|²) over [T_f, T]"),
-];
+macro_rules! kind {
+    (always) => { f64 };
+    (maybe) => { Option<f64> };
+}
+macro_rules! optional {
+    (always, $v:expr) => {
+        Some($v)
+    };
+    (maybe, $v:expr) => {
+        $v
+    };
+}
+macro_rules! is_optional {
+    (always) => {
+        false
+    };
+    (maybe) => {
+        true
+    };
+}
 
-/// The metrics of one run. Post-fault quantities are `None` when the run has no
-/// post-fault samples (fault disabled, or onset at or after the end).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[allow(missing_docs)] // each field is documented in METRICS, in the same order
-pub struct Metrics {
-    pub ise_x: f64,
-    pub iae_x: f64,
-    pub itae_x: f64,
-    pub ise_y: f64,
-    pub iae_y: f64,
-    pub itae_y: f64,
-    pub ise_theta: f64,
-    pub iae_theta: f64,
-    pub itae_theta: f64,
-    pub ise_x_post: Option<f64>,
-    pub iae_x_post: Option<f64>,
-    pub itae_x_post: Option<f64>,
-    pub ise_y_post: Option<f64>,
-    pub iae_y_post: Option<f64>,
-    pub itae_y_post: Option<f64>,
-    pub ise_v: f64,
-    pub ise_omega: f64,
-    pub pos_err_max_post: Option<f64>,
-    pub pos_err_final: f64,
-    pub recovery_time: Option<f64>,
-    pub effort: f64,
-    pub tau_peak: f64,
-    pub chatter_right: f64,
-    pub chatter_left: f64,
-    pub fault_est_rms: Option<f64>,
+macro_rules! metrics {
+    ($( $field:ident : $kind:ident, $unit:literal, $better:ident, $doc:literal; )*) => {
+        /// The metrics of one run, one field per entry of [`METRICS`], in the same order.
+        /// Post-fault quantities are `None` when the run has no post-fault samples (fault
+        /// disabled, or onset at or after the end).
+        #[derive(Debug, Clone, Copy, PartialEq, Default)]
+        pub struct Metrics {
+            $( #[doc = $doc] pub $field: kind!($kind), )*
+        }
+
+        /// Every metric, in the order of [`Metrics::values`] (the column order).
+        pub const METRICS: &[MetricInfo] = &[
+            $( MetricInfo {
+                name: stringify!($field),
+                unit: $unit,
+                better: Better::$better,
+                description: $doc,
+                optional: is_optional!($kind),
+            }, )*
+        ];
+
+        /// The number of metrics.
+        pub const METRIC_COUNT: usize = [$( stringify!($field) ),*].len();
+
+        impl Metrics {
+            /// The values in the order of [`METRICS`].
+            pub fn values(&self) -> [Option<f64>; METRIC_COUNT] {
+                [ $( optional!($kind, self.$field) ),* ]
+            }
+        }
+    };
+}
+
+metrics! {
+    ise_x: always, "m²·s", Lower, "∫ e_x² dt over [0, T], e_x = x_r − x (paper eq. 31)";
+    iae_x: always, "m·s", Lower, "∫ |e_x| dt over [0, T]";
+    itae_x: always, "m·s²", Lower, "∫ t |e_x| dt over [0, T]";
+    ise_y: always, "m²·s", Lower, "∫ e_y² dt over [0, T], e_y = y_r − y";
+    iae_y: always, "m·s", Lower, "∫ |e_y| dt over [0, T]";
+    itae_y: always, "m·s²", Lower, "∫ t |e_y| dt over [0, T]";
+    ise_theta: always, "rad²·s", Lower, "∫ θ_e² dt over [0, T], θ_e = wrap(θ_r − θ)";
+    iae_theta: always, "rad·s", Lower, "∫ |θ_e| dt over [0, T]";
+    itae_theta: always, "rad·s²", Lower, "∫ t |θ_e| dt over [0, T]";
+    ise_x_post: maybe, "m²·s", Lower, "∫ e_x² dt over the post-fault window [T_f, T]";
+    iae_x_post: maybe, "m·s", Lower, "∫ |e_x| dt over [T_f, T]";
+    itae_x_post: maybe, "m·s²", Lower, "∫ t |e_x| dt over [T_f, T] (absolute time t)";
+    ise_y_post: maybe, "m²·s", Lower, "∫ e_y² dt over [T_f, T]";
+    iae_y_post: maybe, "m·s", Lower, "∫ |e_y| dt over [T_f, T]";
+    itae_y_post: maybe, "m·s²", Lower, "∫ t |e_y| dt over [T_f, T] (absolute time t)";
+    ise_v: always, "m²/s", Lower, "∫ (v_c − v)² dt over [0, T], velocity tracking";
+    ise_omega: always, "rad²/s", Lower, "∫ (ω_c − ω)² dt over [0, T], angular-velocity tracking";
+    pos_err_max_post: maybe, "m", Lower, "max of sqrt(e_x² + e_y²) over [T_f, T]";
+    pos_err_final: always, "m", Lower, "sqrt(e_x² + e_y²) at the last sample t = (N−1) h";
+    recovery_time: maybe, "s", Lower, "time after T_f until the position error stays below the recovery band (null if never)";
+    effort: always, "N²·m²·s", Lower, "∫ (τ1² + τ2²) dt of the applied torque";
+    tau_peak: always, "N·m", Lower, "max |τ_i| of the applied torque over both wheels";
+    chatter_right: always, "N·m/s", Lower, "Σ |τ1[n] − τ1[n−1]| / (N h)";
+    chatter_left: always, "N·m/s", Lower, "Σ |τ2[n] − τ2[n−1]| / (N h)";
+    fault_est_rms: maybe, "m/s² (mixed)", Lower, "sqrt(mean |φ − φ̂|²) over [T_f, T]";
 }
 
 impl Metrics {
-    /// The values in the order of [`METRICS`].
-    pub fn values(&self) -> [Option<f64>; 25] {
-        let m = self;
-        [
-            Some(m.ise_x),
-            Some(m.iae_x),
-            Some(m.itae_x),
-            Some(m.ise_y),
-            Some(m.iae_y),
-            Some(m.itae_y),
-            Some(m.ise_theta),
-            Some(m.iae_theta),
-            Some(m.itae_theta),
-            m.ise_x_post,
-            m.iae_x_post,
-            m.itae_x_post,
-            m.ise_y_post,
-            m.iae_y_post,
-            m.itae_y_post,
-            Some(m.ise_v),
-            Some(m.ise_omega),
-            m.pos_err_max_post,
-            Some(m.pos_err_final),
-            m.recovery_time,
-            Some(m.effort),
-            Some(m.tau_peak),
-            Some(m.chatter_right),
-            Some(m.chatter_left),
-            m.fault_est_rms,
-        ]
-    }
-
     /// The value of the metric called `name`, if there is one of that name.
     pub fn get(&self, name: &str) -> Option<Option<f64>> {
         METRICS.iter().position(|m| m.name == name).map(|i| self.values()[i])
@@ -134,7 +164,7 @@ impl Integrals {
     }
 }
 
-/// Accumulates [`Metrics`] over the steps of one run.
+/// Accumulates [`Metrics`] over the steps of one run: a [`Probe`] of the step loop.
 #[derive(Debug, Clone)]
 pub struct MetricsAccumulator {
     h: f64,
@@ -162,8 +192,10 @@ pub struct MetricsAccumulator {
 }
 
 impl MetricsAccumulator {
-    /// A fresh accumulator for a run of `steps` steps.
-    pub fn new(fault: &FaultParams, solver: &SolverParams, steps: usize) -> Self {
+    /// A fresh accumulator for a run of `experiment`.
+    pub fn new(experiment: &Experiment) -> Self {
+        let (fault, solver) = (&experiment.fault, &experiment.solver);
+        let steps = solver.steps();
         Self {
             h: solver.step,
             duration: steps as f64 * solver.step,
@@ -192,7 +224,7 @@ impl MetricsAccumulator {
 
     /// Adds the sample of one control step.
     #[inline]
-    pub fn record(&mut self, s: &StepSample) {
+    pub fn add(&mut self, s: &StepSample) {
         let m = &s.measurement;
         let t = m.t;
         let ex = m.reference.x - m.pose[0];
@@ -275,16 +307,31 @@ impl MetricsAccumulator {
     }
 }
 
+impl Probe for MetricsAccumulator {
+    #[inline]
+    fn record(&mut self, sample: &StepSample) {
+        self.add(sample);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::RefSample;
-    use crate::stepping::{Command, Measurement};
+    use crate::stepping::{Command, Measurement, SolverParams};
+    use crate::{InitialState, PlantParams, RefSample, ReferenceParams, Trajectory};
 
     /// Feeds a synthetic error signal `e_x(t) = t`, `e_y = 0.5` into the accumulator.
     fn accumulate(fault: &FaultParams, solver: &SolverParams, band_exit: f64) -> Metrics {
         let steps = solver.steps();
-        let mut acc = MetricsAccumulator::new(fault, solver, steps);
+        let experiment = Experiment {
+            plant: PlantParams::default(),
+            initial: InitialState::default(),
+            trajectory: Trajectory::Circle,
+            reference: ReferenceParams::default(),
+            fault: *fault,
+            solver: *solver,
+        };
+        let mut acc = MetricsAccumulator::new(&experiment);
         for n in 0..steps {
             let t = n as f64 * solver.step;
             let ex = if t < band_exit { 1.0 } else { 0.0 };
@@ -301,7 +348,7 @@ mod tests {
                 delivered: [0.0; 2],
                 fault: [3.0, 4.0],
             };
-            acc.record(&sample);
+            acc.add(&sample);
         }
         acc.finish()
     }

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::params::{Violations, positive};
+use crate::params::{CHANNELS, Field, Parameters, Range, Slot, positive};
 
 /// Physical parameters of the robot (MODEL.md §1, paper §5).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -53,18 +53,28 @@ impl PlantParams {
             None => torque,
         }
     }
+}
 
-    /// Records every parameter outside its physical range, under the table name `table`.
-    pub fn validate(&self, table: &str, out: &mut Violations) {
-        let p = |name: &str| format!("{table}.{name}");
-        out.check(positive(self.mass), &p("mass"), self.mass, "a positive mass in kg");
-        out.check(positive(self.inertia), &p("inertia"), self.inertia, "a positive inertia in kg·m²");
-        out.check(positive(self.half_track), &p("half_track"), self.half_track, "a positive distance in m");
-        out.check(positive(self.wheel_radius), &p("wheel_radius"), self.wheel_radius, "a positive radius in m");
-        if let Some(limit) = self.torque_limit {
-            out.check(positive(limit), &p("torque_limit"), limit, "a positive torque in N·m (or no key for none)");
-        }
-    }
+impl Parameters for PlantParams {
+    const FIELDS: &'static [Field<Self>] = &[
+        Field::number("mass", "kg", "robot mass m", (positive, "a positive mass in kg"), |s| Slot::Real(&mut s.mass)),
+        Field::number("inertia", "kg·m²", "moment of inertia I", (positive, "a positive inertia in kg·m²"), |s| {
+            Slot::Real(&mut s.inertia)
+        }),
+        Field::number("half_track", "m", "wheel to symmetry axis R", (positive, "a positive distance in m"), |s| {
+            Slot::Real(&mut s.half_track)
+        }),
+        Field::number("wheel_radius", "m", "wheel radius r", (positive, "a positive radius in m"), |s| {
+            Slot::Real(&mut s.wheel_radius)
+        }),
+        Field::number(
+            "torque_limit",
+            "N·m",
+            "actuator saturation τ_max per wheel (none: no saturation)",
+            (positive, "a positive torque in N·m (or no key for none)"),
+            |s| Slot::OptionalReal(&mut s.torque_limit),
+        ),
+    ];
 }
 
 /// The full plant state `[x, y, θ, v, ω]` (pose in the world frame, body velocities).
@@ -91,13 +101,21 @@ impl InitialState {
     pub fn state(&self) -> PlantState {
         [self.pose[0], self.pose[1], self.pose[2], self.velocity[0], self.velocity[1]]
     }
-
-    /// Records non-finite entries under the table name `table`.
-    pub fn validate(&self, table: &str, out: &mut Violations) {
-        out.check_each(&self.pose, f64::is_finite, &format!("{table}.pose"), "a finite number");
-        out.check_each(&self.velocity, f64::is_finite, &format!("{table}.velocity"), "a finite number");
-    }
 }
+
+impl Parameters for InitialState {
+    const FIELDS: &'static [Field<Self>] = &[
+        Field::vector("pose", "m, m, rad", "robot initial pose [x, y, θ]", &["x", "y", "theta"], FINITE, |s| {
+            Slot::Vector(&mut s.pose)
+        }),
+        Field::vector("velocity", "m/s, rad/s", "robot initial velocities [v, ω]", CHANNELS, FINITE, |s| {
+            Slot::Vector(&mut s.velocity)
+        }),
+    ];
+}
+
+/// Any finite number.
+const FINITE: Range = (f64::is_finite, "a finite number");
 
 /// Time derivative of the plant state for delivered wheel torques `τ_F`.
 #[inline]

@@ -3,13 +3,14 @@
 
 use std::f64::consts::{PI, TAU};
 
+use std::borrow::Cow;
+
 use serde::{Deserialize, Serialize};
 
-use crate::params::{Violations, positive};
+use crate::params::{Field, Named, Parameters, Slot, positive};
 
 /// Which reference the robot tracks.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Trajectory {
     /// Paper case 1: a circle of radius `v_r/ω_r` through the origin, counter-clockwise.
     Circle,
@@ -22,16 +23,23 @@ pub enum Trajectory {
 impl Trajectory {
     /// Every trajectory, in a stable order.
     pub const ALL: [Trajectory; 3] = [Trajectory::Circle, Trajectory::Eight, Trajectory::Lemniscate];
+}
 
-    /// The name used in configuration files and tables.
-    pub fn name(self) -> &'static str {
-        match self {
+impl Named for Trajectory {
+    fn variants() -> Vec<Self> {
+        Self::ALL.to_vec()
+    }
+
+    fn name(self) -> Cow<'static, str> {
+        Cow::Borrowed(match self {
             Trajectory::Circle => "circle",
             Trajectory::Eight => "eight",
             Trajectory::Lemniscate => "lemniscate",
-        }
+        })
     }
 }
+
+crate::by_name!(Trajectory);
 
 /// Shape parameters of the references; each trajectory reads only its own.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -53,15 +61,29 @@ impl Default for ReferenceParams {
     }
 }
 
-impl ReferenceParams {
-    /// Records every parameter outside its range, under the table name `table`.
-    pub fn validate(&self, table: &str, out: &mut Violations) {
-        let p = |name: &str| format!("{table}.{name}");
-        out.check(positive(self.speed), &p("speed"), self.speed, "a positive speed in m/s");
-        out.check(positive(self.turn_rate), &p("turn_rate"), self.turn_rate, "a positive turn rate in rad/s");
-        out.check(positive(self.amplitude), &p("amplitude"), self.amplitude, "a positive amplitude in m");
-        out.check(positive(self.frequency), &p("frequency"), self.frequency, "a positive angular frequency in rad/s");
-    }
+impl Parameters for ReferenceParams {
+    const FIELDS: &'static [Field<Self>] = &[
+        Field::number("speed", "m/s", "v_r of circle and eight", (positive, "a positive speed in m/s"), |s| {
+            Slot::Real(&mut s.speed)
+        }),
+        Field::number(
+            "turn_rate",
+            "rad/s",
+            "ω_r of the circle, ω0 of the eight",
+            (positive, "a positive turn rate in rad/s"),
+            |s| Slot::Real(&mut s.turn_rate),
+        ),
+        Field::number("amplitude", "m", "lemniscate amplitude A", (positive, "a positive amplitude in m"), |s| {
+            Slot::Real(&mut s.amplitude)
+        }),
+        Field::number(
+            "frequency",
+            "rad/s",
+            "lemniscate angular frequency Ω",
+            (positive, "a positive angular frequency in rad/s"),
+            |s| Slot::Real(&mut s.frequency),
+        ),
+    ];
 }
 
 /// The reference at one instant: pose `q_r = [x_r, y_r, θ_r]` and velocities `[v_r, ω_r]`.

@@ -6,8 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::fault::FaultParams;
-use crate::metrics::{Metrics, MetricsAccumulator};
-use crate::params::{Violations, positive};
+use crate::params::{Field, Parameters, Slot, Violations, positive};
 use crate::plant::{InitialState, PlantParams, PlantState, derivative};
 use crate::reference::{RefSample, ReferenceParams, Trajectory};
 
@@ -38,30 +37,51 @@ impl SolverParams {
         (self.duration / self.step).round() as usize
     }
 
-    /// Records every parameter outside its range, under the table name `table`.
-    pub fn validate(&self, table: &str, out: &mut Violations) {
-        let p = |name: &str| format!("{table}.{name}");
-        out.check(positive(self.step), &p("step"), self.step, "a positive control period in s");
+    /// Records the couplings between the fields (`0 < h < T`, at most 1e8 steps); the
+    /// ranges of each field are in [`Parameters::FIELDS`]. Skipped when the step itself
+    /// is out of range, so that one mistake is reported once.
+    pub fn check_couplings(&self, table: &str, out: &mut Violations) {
+        if !positive(self.step) || !positive(self.duration) {
+            return;
+        }
         out.check(
-            positive(self.duration) && self.duration > self.step,
-            &p("duration"),
+            self.duration > self.step,
+            &format!("{table}.duration"),
             self.duration,
             &format!("a duration in s longer than the step ({})", self.step),
         );
         out.check(
-            self.step <= 0.0 || self.duration / self.step <= 1e8,
-            &p("step"),
+            self.duration / self.step <= 1e8,
+            &format!("{table}.step"),
             self.step,
             "at most 1e8 steps per run (duration / step)",
         );
-        out.check(
-            positive(self.divergence_bound),
-            &p("divergence_bound"),
-            self.divergence_bound,
-            "a positive distance in m",
-        );
-        out.check(positive(self.recovery_band), &p("recovery_band"), self.recovery_band, "a positive distance in m");
     }
+}
+
+impl Parameters for SolverParams {
+    const FIELDS: &'static [Field<Self>] = &[
+        Field::number("step", "s", "control period h", (positive, "a positive control period in s"), |s| {
+            Slot::Real(&mut s.step)
+        }),
+        Field::number("duration", "s", "simulated duration T", (positive, "a positive duration in s"), |s| {
+            Slot::Real(&mut s.duration)
+        }),
+        Field::number(
+            "divergence_bound",
+            "m",
+            "position error that ends a run as diverged",
+            (positive, "a positive distance in m"),
+            |s| Slot::Real(&mut s.divergence_bound),
+        ),
+        Field::number(
+            "recovery_band",
+            "m",
+            "band for the recovery time",
+            (positive, "a positive distance in m"),
+            |s| Slot::Real(&mut s.recovery_band),
+        ),
+    ];
 }
 
 /// Everything about one experiment that is not the controller.
@@ -149,6 +169,22 @@ impl Probe for NoProbe {
     fn record(&mut self, _sample: &StepSample) {}
 }
 
+impl<P: Probe + ?Sized> Probe for &mut P {
+    #[inline]
+    fn record(&mut self, sample: &StepSample) {
+        (**self).record(sample);
+    }
+}
+
+/// Two probes see every step, the first before the second.
+impl<A: Probe, B: Probe> Probe for (A, B) {
+    #[inline]
+    fn record(&mut self, sample: &StepSample) {
+        self.0.record(sample);
+        self.1.record(sample);
+    }
+}
+
 /// How a run ended.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Termination {
@@ -170,21 +206,18 @@ pub struct Outcome {
     pub termination: Termination,
     /// Control steps taken.
     pub steps: usize,
-    /// Metrics over the steps taken (meaningful for completed runs).
-    pub metrics: Metrics,
 }
 
-/// Runs one closed-loop simulation of `experiment` under the feedback `law`.
+/// Runs one closed-loop simulation of `experiment` under the feedback `law`; the
+/// `probe` sees every step (the metrics are such a probe, [`crate::MetricsAccumulator`]).
 pub fn simulate<L: FeedbackLaw, P: Probe>(experiment: &Experiment, law: &mut L, probe: &mut P) -> Outcome {
     let Experiment { plant, initial, trajectory, reference, fault, solver } = experiment;
     let h = solver.step;
     let steps = solver.steps();
     let mut state = initial.state();
-    let mut metrics = MetricsAccumulator::new(fault, solver, steps);
-    let diverged = |n: usize, reason: String, metrics: MetricsAccumulator| Outcome {
+    let diverged = |n: usize, reason: String| Outcome {
         termination: Termination::Diverged { time: n as f64 * h, reason },
         steps: n,
-        metrics: metrics.finish(),
     };
 
     for n in 0..steps {
@@ -194,33 +227,31 @@ pub fn simulate<L: FeedbackLaw, P: Probe>(experiment: &Experiment, law: &mut L, 
         let (ex, ey) = (r.x - x, r.y - y);
         let distance = ex.hypot(ey);
         if !state.iter().all(|s| s.is_finite()) {
-            return diverged(n, format!("non-finite state {state:?}"), metrics);
+            return diverged(n, format!("non-finite state {state:?}"));
         }
         if distance > solver.divergence_bound {
             return diverged(
                 n,
                 format!("position error {distance:.3} m exceeds the bound {} m", solver.divergence_bound),
-                metrics,
             );
         }
         let m = Measurement { n, t, pose: [x, y, theta], velocity: [v, omega], reference: r };
         let command = law.command(&m);
         if !command.torque.iter().all(|u| u.is_finite()) {
-            return diverged(n, format!("non-finite torque {:?}", command.torque), metrics);
+            return diverged(n, format!("non-finite torque {:?}", command.torque));
         }
         let applied = plant.saturate(command.torque);
         let delivered = fault.delivered(t, applied);
         let phi = plant.acceleration([delivered[0] - applied[0], delivered[1] - applied[1]]);
         let sample = StepSample { measurement: m, command, applied, delivered, fault: phi };
-        metrics.record(&sample);
         probe.record(&sample);
         law.update(&m, applied);
         state = rk4_step(plant, fault, &state, t, h, applied);
     }
     if !state.iter().all(|s| s.is_finite()) {
-        return diverged(steps, format!("non-finite state {state:?}"), metrics);
+        return diverged(steps, format!("non-finite state {state:?}"));
     }
-    Outcome { termination: Termination::Completed, steps, metrics: metrics.finish() }
+    Outcome { termination: Termination::Completed, steps }
 }
 
 /// One classical RK4 step of the plant from `t` to `t + h` with the torque held at

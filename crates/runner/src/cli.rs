@@ -3,7 +3,15 @@
 
 use std::path::PathBuf;
 
+use clap::builder::PossibleValuesParser;
 use clap::{Args, Parser, Subcommand};
+use wmr_controller::Preset;
+use wmr_model::{Named, Trajectory};
+
+/// The names of a [`Named`] type as clap's possible values, from the type's one list.
+fn names<T: Named>() -> PossibleValuesParser {
+    PossibleValuesParser::new(T::names().into_iter().map(clap::builder::PossibleValue::new))
+}
 
 /// Batch experiments on fault-tolerant trajectory tracking of a differential-drive robot:
 /// single runs, parameter sweeps on all cores, results as Parquet tables.
@@ -31,11 +39,11 @@ pub enum Command {
 /// Arguments of `wmr run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Controller preset: ismc, ismc-era, ismc-sta, fosmc-sta (or fosmc, fosmc-era).
-    #[arg(long)]
+    /// Controller preset (a surface with a reaching law).
+    #[arg(long, value_parser = names::<Preset>())]
     pub preset: Option<String>,
-    /// Reference trajectory: circle, eight or lemniscate.
-    #[arg(long)]
+    /// Reference trajectory.
+    #[arg(long, value_parser = names::<Trajectory>())]
     pub trajectory: Option<String>,
     /// Scenario TOML file; keys it leaves out take their defaults.
     #[arg(long, value_name = "FILE")]

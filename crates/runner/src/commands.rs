@@ -10,16 +10,18 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::{Context, Result, bail};
 use serde_json::{Map, Value, json};
 use wmr_model::METRICS;
-use wmr_runner::execute::{ExecuteOptions, Progress, execute};
+use wmr_runner::cost::CostModel;
+use wmr_runner::execute::{ExecuteOptions, execute};
 use wmr_runner::manifest::Provenance;
 use wmr_runner::output::{ResultsWriter, param_columns, write_trace};
-use wmr_runner::plan::CostModel;
-use wmr_runner::scenario::{self, Scenario, parse_cli_value};
+use wmr_runner::params::{ParamValue, parameters};
+use wmr_runner::scenario::{Scenario, parse_overrides};
 use wmr_runner::simulation::{Status, Trace, Workspace, simulate_with_probe};
-use wmr_runner::sweep::design::{DesignKind, Distribution};
+use wmr_runner::sweep::design::Distribution;
 use wmr_runner::sweep::{BlockKind, Sweep};
 
 use crate::cli::{Cli, Command, PlanArgs, RunArgs, SweepArgs};
+use crate::progress::{Reporter, human};
 
 /// Runs the chosen subcommand.
 pub fn dispatch(cli: Cli) -> Result<ExitCode> {
@@ -35,31 +37,24 @@ fn scenario_from(args: &RunArgs) -> Result<Scenario> {
     let base = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-            let s = Scenario::from_toml(&text).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?;
-            Some(s.to_tree())
+            Scenario::from_toml(&text).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?
         }
-        None => None,
+        None => Scenario::default(),
     };
-    let mut overrides = Vec::new();
+    let mut items = Vec::new();
     if let Some(p) = &args.preset {
-        overrides.push(("preset".to_owned(), Value::String(p.clone())));
+        items.push(format!("preset={p}"));
     }
     if let Some(t) = &args.trajectory {
-        overrides.push(("trajectory".to_owned(), Value::String(t.clone())));
+        items.push(format!("trajectory={t}"));
     }
-    for item in &args.set {
-        let Some((path, value)) = item.split_once('=') else {
-            bail!("--set {item:?}: expected PATH=VALUE, for example --set surface.alpha=0.6");
-        };
-        overrides.push((path.trim().to_owned(), parse_cli_value(value)));
-    }
-    let scenario = scenario::build(base.as_ref(), &overrides).map_err(|e| {
-        let origin = args.config.as_ref().map(|p| format!("{}: ", p.display())).unwrap_or_default();
-        anyhow::anyhow!("{origin}{e}")
-    })?;
-    let set_order = overrides.iter().any(|(p, _)| p == "surface.alpha" || p == "surface.epsilon");
-    if set_order && scenario.preset.surface() == wmr_controller::SurfaceKind::Integral {
-        eprintln!("wmr: note: {} uses the integral surface, which fixes α = 0 and ε = 1", scenario.preset.name());
+    items.extend(args.set.iter().cloned());
+    let origin = args.config.as_ref().map(|p| format!("{}: ", p.display())).unwrap_or_default();
+    let overrides = parse_overrides(&items).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let scenario = base.with(&overrides).map_err(|e| anyhow::anyhow!("{origin}{e}"))?;
+    let set_order = overrides.iter().any(|(p, _)| matches!(p.path().as_str(), "surface.alpha" | "surface.epsilon"));
+    if set_order && scenario.preset.surface == wmr_controller::SurfaceKind::Integral {
+        eprintln!("wmr: note: {} uses the integral surface, which fixes α = 0 and ε = 1", scenario.preset);
     }
     Ok(scenario)
 }
@@ -83,8 +78,8 @@ fn run(args: RunArgs) -> Result<ExitCode> {
     if args.json {
         let mut obj = Map::new();
         obj.insert("run_id".into(), json!(scenario.run_id()));
-        obj.insert("preset".into(), json!(scenario.preset.name()));
-        obj.insert("trajectory".into(), json!(scenario.trajectory.name()));
+        obj.insert("preset".into(), json!(scenario.preset.to_string()));
+        obj.insert("trajectory".into(), json!(scenario.trajectory.to_string()));
         obj.insert("status".into(), json!(record.status.name()));
         obj.insert("message".into(), json!(record.message));
         obj.insert("end_time".into(), number(Some(record.end_time)));
@@ -101,7 +96,7 @@ fn run(args: RunArgs) -> Result<ExitCode> {
             out,
             "{} on {}, {fault}: {} ({} s simulated in {:.3} s, run {})",
             scenario.preset.label(),
-            scenario.trajectory.name(),
+            scenario.trajectory,
             record.status.name(),
             record.end_time,
             record.wall_time,
@@ -147,7 +142,7 @@ fn sweep(args: SweepArgs) -> Result<ExitCode> {
     let threads = args.threads.unwrap_or(0);
     let resolved_threads = if threads == 0 { rayon::current_num_threads() } else { threads };
     let provenance = Provenance::new(&sweep, resolved_threads);
-    let columns = param_columns(&sweep.varied_paths());
+    let columns = param_columns(&sweep.varied());
     let mut meta = HashMap::new();
     meta.insert("wmr.sweep".to_owned(), serde_json::to_string(&provenance)?);
     let mut writer = ResultsWriter::create(&table, columns.clone(), meta)
@@ -157,25 +152,22 @@ fn sweep(args: SweepArgs) -> Result<ExitCode> {
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, Arc::clone(&stop)).context("cannot install the interrupt handler")?;
     }
+    let model = CostModel::calibrate();
+    let work = model.sweep_seconds(&sweep);
     if !args.quiet {
         eprintln!(
-            "wmr: sweep `{}`: {} runs on {} threads -> {}",
+            "wmr: sweep `{}`: {} runs on {} threads -> {} (estimated {})",
             sweep.name,
             sweep.len(),
             resolved_threads,
-            table.display()
+            table.display(),
+            human(work / resolved_threads as f64)
         );
     }
-    let progress = if args.quiet { Progress::Quiet } else { Progress::Auto };
-    let summary = execute(&sweep, &columns, &mut writer, ExecuteOptions { threads, progress }, &stop)?;
-    let manifest = provenance.finish(
-        &summary,
-        "runs.parquet",
-        columns
-            .iter()
-            .map(|c| (c.name.clone(), c.path.clone() + &c.index.map_or(String::new(), |i| format!("[{i}]"))))
-            .collect(),
-    );
+    let mut reporter = Reporter::new(&sweep, model, work, args.quiet);
+    let summary = execute(&sweep, &columns, &mut writer, ExecuteOptions { threads }, &stop, &mut reporter)?;
+    let manifest =
+        provenance.finish(&summary, "runs.parquet", columns.iter().map(|c| (c.name.clone(), c.param.path())).collect());
     let manifest_text = serde_json::to_string_pretty(&manifest)?;
     writer
         .finish(&[("wmr.manifest".to_owned(), serde_json::to_string(&manifest)?)])
@@ -199,7 +191,7 @@ fn sweep(args: SweepArgs) -> Result<ExitCode> {
     Ok(if summary.counts[2] > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
-fn brief(values: &[Value]) -> String {
+fn brief(values: &[ParamValue]) -> String {
     let show: Vec<String> = values.iter().map(|v| v.to_string()).collect();
     if show.len() <= 8 {
         show.join(", ")
@@ -210,6 +202,16 @@ fn brief(values: &[Value]) -> String {
 
 fn plan(args: PlanArgs) -> Result<ExitCode> {
     let sweep = Sweep::load(&args.spec, args.max_runs)?;
+    let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
+    let seconds = CostModel::calibrate().sweep_seconds(&sweep) / threads.max(1) as f64;
+    print!("{}", describe_plan(&sweep, args.show)?);
+    println!("\nestimated time: {} on {threads} thread(s) (rough, from probe runs on this machine)", human(seconds));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// What a sweep expands to, as `wmr plan` prints it (without the machine-dependent
+/// time estimate).
+pub fn describe_plan(sweep: &Sweep, show: usize) -> Result<String> {
     let mut out = String::new();
     writeln!(
         out,
@@ -223,7 +225,7 @@ fn plan(args: PlanArgs) -> Result<ExitCode> {
         writeln!(out, "  {}", sweep.description.trim())?;
     }
     for (path, value, line) in &sweep.base {
-        writeln!(out, "  base {path} = {value}  (line {line})")?;
+        writeln!(out, "  base {} = {value}  (line {line})", path.path())?;
     }
     for (b, block) in sweep.blocks.iter().enumerate() {
         let mut factors: Vec<String> = block.axes.iter().map(|a| a.len().to_string()).collect();
@@ -240,21 +242,16 @@ fn plan(args: PlanArgs) -> Result<ExitCode> {
             if factors.is_empty() { String::new() } else { format!(" = {}", factors.join(" × ")) }
         )?;
         for (path, value, _) in &block.set {
-            writeln!(out, "  set  {path} = {value}")?;
+            writeln!(out, "  set  {} = {value}", path.path())?;
         }
         for axis in &block.axes {
             let linked = if axis.columns.len() > 1 { " (zip)" } else { "" };
             for c in &axis.columns {
-                writeln!(out, "  axis {:<22} {} values{linked}: {}", c.path, c.values.len(), brief(&c.values))?;
+                writeln!(out, "  axis {:<22} {} values{linked}: {}", c.path.path(), c.values.len(), brief(&c.values))?;
             }
         }
         if let BlockKind::Random(r) = &block.kind {
-            let design = match r.design {
-                DesignKind::Random => "random",
-                DesignKind::LatinHypercube => "lhs",
-                DesignKind::Sobol => "sobol",
-            };
-            writeln!(out, "  design {design}, seed {}", r.seed)?;
+            writeln!(out, "  design {}, seed {}", r.design, r.seed)?;
             for a in &r.axes {
                 let shown = match &a.distribution {
                     Distribution::Uniform { low, high } => format!("uniform [{low}, {high}]"),
@@ -262,43 +259,30 @@ fn plan(args: PlanArgs) -> Result<ExitCode> {
                     Distribution::IntUniform { low, high } => format!("int-uniform [{low}, {high}]"),
                     Distribution::Choice { .. } => format!("choice of {}", brief(&a.choices)),
                 };
-                writeln!(out, "  axis {:<22} {shown}", a.path)?;
+                writeln!(out, "  axis {:<22} {shown}", a.path.path())?;
             }
         }
     }
     writeln!(out, "\nfirst scenarios:")?;
-    for i in 0..args.show.min(sweep.len()) {
+    for i in 0..show.min(sweep.len()) {
         let p = sweep.point(i);
-        let s: Vec<String> = p.overrides.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        let s: Vec<String> = p.overrides.iter().map(|(k, v)| format!("{}={v}", k.path())).collect();
         writeln!(out, "  #{i} [{}] {}", sweep.blocks[p.block].name, s.join(" "))?;
     }
-    let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
-    let seconds = CostModel::calibrate().estimate(&sweep, threads);
-    writeln!(
-        out,
-        "\nestimated time: {} on {threads} thread(s) (rough, from probe runs on this machine)",
-        human(seconds)
-    )?;
-    print!("{out}");
-    Ok(ExitCode::SUCCESS)
-}
-
-fn human(seconds: f64) -> String {
-    if seconds < 90.0 {
-        format!("{seconds:.0} s")
-    } else if seconds < 5400.0 {
-        format!("{:.1} min", seconds / 60.0)
-    } else {
-        format!("{:.1} h", seconds / 3600.0)
-    }
+    Ok(out)
 }
 
 fn params() -> Result<ExitCode> {
-    let mut out = String::new();
-    writeln!(out, "{:<25} {:<15} {:<11} meaning", "path", "default", "unit")?;
-    for ((path, default), (_, unit, meaning)) in Scenario::leaf_paths().into_iter().zip(scenario::PARAMETERS) {
-        writeln!(out, "{path:<25} {:<15} {unit:<11} {meaning}", default.to_string())?;
-    }
-    print!("{out}");
+    print!("{}", describe_params());
     Ok(ExitCode::SUCCESS)
+}
+
+/// Every parameter with its default, unit and meaning, as `wmr params` prints it.
+pub fn describe_params() -> String {
+    let mut out = format!("{:<25} {:<15} {:<11} meaning\n", "path", "default", "unit");
+    for p in parameters() {
+        let default = p.default_value().to_string();
+        out += &format!("{:<25} {default:<15} {:<11} {}\n", p.path, p.unit, p.doc);
+    }
+    out
 }

@@ -1,14 +1,13 @@
 //! Parallel execution of a sweep: runs are simulated on a rayon pool, taken in index
 //! order by the workers, and handed, in index order, to one [`RowSink`]. The parallel
-//! part is pure; only the calling thread writes. Progress goes to stderr as a bar on a
-//! terminal, as periodic log lines otherwise, or nowhere.
+//! part is pure; only the calling thread writes. Progress is reported as events to a
+//! [`Progress`] on the calling thread; how it looks is the binary's business.
 
 use std::collections::BTreeMap;
-use std::io::IsTerminal;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use wmr_model::Named;
 
 use crate::output::{ParamColumn, ResultRow};
 use crate::simulation::{RunRecord, Status, Workspace, simulate};
@@ -33,24 +32,27 @@ impl RowSink for Vec<ResultRow> {
     }
 }
 
-/// How progress is reported.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Progress {
-    /// A bar when stderr is a terminal, log lines every few seconds otherwise.
-    Auto,
-    /// Log lines every `interval`.
-    Log(Duration),
-    /// Nothing.
-    Quiet,
+/// Receives the progress of a sweep as events, on the calling thread of [`execute`]; the
+/// binary draws a bar or writes log lines from them, the library never prints.
+pub trait Progress {
+    /// The sweep starts: `total` runs on `threads` workers.
+    fn started(&mut self, _total: usize, _threads: usize) {}
+    /// Run `row.index` finished (rows arrive in the order runs finish, not by index).
+    fn finished(&mut self, _row: &ResultRow) {}
+    /// Called about ten times a second while runs are in flight.
+    fn tick(&mut self) {}
+    /// The sweep ended (completed or stopped).
+    fn ended(&mut self, _summary: &Summary) {}
 }
+
+/// Progress that nobody watches.
+impl Progress for () {}
 
 /// Options of [`execute`].
 #[derive(Debug, Clone, Copy)]
 pub struct ExecuteOptions {
     /// Worker threads; 0 for one per core.
     pub threads: usize,
-    /// Progress reporting.
-    pub progress: Progress,
 }
 
 /// What a sweep execution did.
@@ -70,24 +72,21 @@ pub struct Summary {
     pub threads: usize,
 }
 
-/// The row of run `index` and the run's relative cost.
-fn run_one(sweep: &Sweep, columns: &[ParamColumn], index: usize, workspace: &mut Workspace) -> (ResultRow, f64) {
+/// The row of run `index`.
+pub fn run_one(sweep: &Sweep, columns: &[ParamColumn], index: usize, workspace: &mut Workspace) -> ResultRow {
     let point = sweep.point(index);
     let block = sweep.blocks[point.block].name.clone();
-    let scenario = sweep.scenario_at(&point);
-    let cost = scenario.as_ref().map_or(0.0, |s| s.relative_cost());
-    let row = match scenario {
+    match sweep.scenario_at(&point) {
         Ok(scenario) => {
             let record = simulate(&scenario, workspace);
-            let tree = scenario.to_tree();
             ResultRow {
                 index: index as u64,
                 run_id: scenario.run_id(),
                 block,
                 replicate: point.replicate,
-                preset: scenario.preset.name().to_owned(),
-                trajectory: scenario.trajectory.name().to_owned(),
-                params: columns.iter().map(|c| c.extract(&tree)).collect(),
+                preset: scenario.preset.name().into_owned(),
+                trajectory: scenario.trajectory.name().into_owned(),
+                params: columns.iter().map(|c| c.extract(&scenario)).collect(),
                 record,
             }
         }
@@ -98,45 +97,10 @@ fn run_one(sweep: &Sweep, columns: &[ParamColumn], index: usize, workspace: &mut
             replicate: point.replicate,
             preset: String::new(),
             trajectory: String::new(),
-            params: columns.iter().map(|c| c.extract(&serde_json::Value::Null)).collect(),
+            params: columns.iter().map(ParamColumn::null).collect(),
             record: RunRecord::failed(e.to_string()),
         },
-    };
-    (row, cost)
-}
-
-/// Progress of a sweep, for the bar's message and the log lines.
-struct Tally {
-    total: usize,
-    done: usize,
-    diverged: usize,
-    failed: usize,
-    /// Total and finished work, in the units of `Scenario::relative_cost`.
-    work: (f64, f64),
-}
-
-/// Rate, time left and failures, as shown after the bar or in a log line. Time left is
-/// the elapsed time scaled by the work left (a fractional run weighs far more than an
-/// integral one), not by the runs left.
-fn status(t: &Tally, elapsed: f64) -> String {
-    let rate = t.done as f64 / elapsed.max(1e-9);
-    let (total_work, done_work) = t.work;
-    let eta = if done_work > 0.0 { elapsed * (total_work - done_work).max(0.0) / done_work } else { f64::NAN };
-    let (diverged, failed) = (t.diverged, t.failed);
-    format!(
-        "{rate:.1} runs/s, ETA {}, {diverged} diverged, {failed} failed",
-        if eta.is_finite() { format!("{eta:.0} s") } else { "?".into() }
-    )
-}
-
-fn line(t: &Tally, elapsed: f64) -> String {
-    format!(
-        "wmr: {}/{} runs ({:.0}%), {}",
-        t.done,
-        t.total,
-        100.0 * t.done as f64 / t.total.max(1) as f64,
-        status(t, elapsed)
-    )
+    }
 }
 
 /// How far ahead of the writer a worker may start runs (bounds the reorder buffer).
@@ -155,46 +119,21 @@ pub fn execute(
     sink: &mut dyn RowSink,
     options: ExecuteOptions,
     stop: &AtomicBool,
+    progress: &mut dyn Progress,
 ) -> anyhow::Result<Summary> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(options.threads).build()?;
     let threads = pool.current_num_threads();
     let total = sweep.len();
     let start = Instant::now();
-    let log_every = match options.progress {
-        Progress::Auto if std::io::stderr().is_terminal() => None,
-        Progress::Auto => Some(Duration::from_secs(10)),
-        Progress::Log(d) => Some(d),
-        Progress::Quiet => Some(Duration::MAX),
-    };
-    let bar = match log_every {
-        None => {
-            let bar = ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr());
-            bar.set_style(
-                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} runs  {msg}")
-                    .expect("valid template"),
-            );
-            bar.set_message("starting");
-            bar.enable_steady_tick(Duration::from_millis(200));
-            bar
-        }
-        Some(_) => ProgressBar::hidden(),
-    };
+    progress.started(total, threads);
 
     let next = AtomicUsize::new(0);
     let written = AtomicUsize::new(0);
     let abort = AtomicBool::new(false);
     let halted = || stop.load(Ordering::Relaxed) || abort.load(Ordering::Relaxed);
-    let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, ResultRow, f64)>(4 * threads.max(1));
+    let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, ResultRow)>(4 * threads.max(1));
     let mut counts = [0usize; 3];
     let mut done = 0usize;
-    let mut done_work = 0.0;
-    let tally = |done: usize, counts: &[usize; 3], done_work: f64| Tally {
-        total,
-        done,
-        diverged: counts[1],
-        failed: counts[2],
-        work: (sweep.work(), done_work),
-    };
 
     let result: anyhow::Result<()> = std::thread::scope(|scope| {
         let (next, written, halted) = (&next, &written, &halted);
@@ -218,8 +157,8 @@ pub fn execute(
                                 }
                                 std::thread::sleep(Duration::from_millis(1));
                             }
-                            let (row, cost) = run_one(sweep, columns, i, &mut workspace);
-                            if tx.send((i, row, cost)).is_err() {
+                            let row = run_one(sweep, columns, i, &mut workspace);
+                            if tx.send((i, row)).is_err() {
                                 return;
                             }
                         }
@@ -230,20 +169,13 @@ pub fn execute(
         });
 
         let mut pending = BTreeMap::new();
-        let mut last_log = Instant::now();
-        let mut last_message = Instant::now();
         let mut outcome = Ok(());
         loop {
             match rx.recv_timeout(Duration::from_millis(100)) {
-                Ok((i, row, cost)) => {
+                Ok((i, row)) => {
                     counts[Status::ALL.iter().position(|s| *s == row.record.status).expect("known status")] += 1;
                     done += 1;
-                    done_work += cost;
-                    bar.inc(1);
-                    if last_message.elapsed() >= Duration::from_millis(250) {
-                        last_message = Instant::now();
-                        bar.set_message(status(&tally(done, &counts, done_work), start.elapsed().as_secs_f64()));
-                    }
+                    progress.finished(&row);
                     pending.insert(i, row);
                     let mut w = written.load(Ordering::Relaxed);
                     while let Some(row) = pending.remove(&w) {
@@ -260,12 +192,7 @@ pub fn execute(
                 Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
                 Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
             }
-            if let Some(every) = log_every
-                && last_log.elapsed() >= every
-            {
-                last_log = Instant::now();
-                eprintln!("{}", line(&tally(done, &counts, done_work), start.elapsed().as_secs_f64()));
-            }
+            progress.tick();
         }
         // Not reached in practice (finished runs form a prefix); kept so no finished
         // run is ever dropped.
@@ -276,7 +203,6 @@ pub fn execute(
         }
         outcome
     });
-    bar.finish_and_clear();
     result?;
     let summary = Summary {
         total,
@@ -286,8 +212,6 @@ pub fn execute(
         elapsed: start.elapsed().as_secs_f64(),
         threads,
     };
-    if options.progress != Progress::Quiet {
-        eprintln!("{}", line(&tally(done, &counts, done_work), summary.elapsed));
-    }
+    progress.ended(&summary);
     Ok(summary)
 }

@@ -28,10 +28,11 @@
 //! assert!(record.metrics.unwrap().ise_x > 0.0);
 //! ```
 
+pub mod cost;
 pub mod execute;
 pub mod manifest;
 pub mod output;
-pub mod plan;
+pub mod params;
 pub mod scenario;
 pub mod simulation;
 pub mod sweep;

@@ -19,10 +19,10 @@ use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, ZstdLevel};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
-use serde_json::Value;
 use wmr_model::METRICS;
 
-use crate::scenario::{FieldPath, Scenario};
+use crate::params::{Kind, ParamRef, ParamValue};
+use crate::scenario::Scenario;
 use crate::simulation::{RunRecord, TRACE_COLUMNS, Trace};
 
 /// Rows per record batch handed to the Parquet writer.
@@ -46,55 +46,42 @@ pub enum ParamKind {
 pub struct ParamColumn {
     /// Column name, for example `surface_alpha` or `reaching_k1_omega`.
     pub name: String,
-    /// Scenario path, for example `reaching.k1`.
-    pub path: String,
-    /// Element of a vector parameter.
-    pub index: Option<usize>,
+    /// The parameter (with its element, for a vector).
+    pub param: ParamRef,
     /// Column type.
     pub kind: ParamKind,
 }
 
-/// Element names of a vector parameter, used as column suffixes.
-fn element_names(keys: &[String]) -> &'static [&'static str] {
-    match (keys[0].as_str(), keys.get(1).map(String::as_str)) {
-        ("initial", Some("pose")) => &["x", "y", "theta"],
-        ("fault", _) => &["right", "left"],
-        _ => &["v", "omega"],
-    }
-}
-
-/// The columns for the given scenario paths: vectors expand to one column per element;
-/// `preset` and `trajectory` are left out (they are always present).
-pub fn param_columns(paths: &[String]) -> Vec<ParamColumn> {
-    let defaults = Scenario::default().to_tree();
+/// The columns for the given parameters: a vector gives one column per element, named by
+/// the element names its parameter table declares; `preset` and `trajectory` are left
+/// out (they are always present).
+pub fn param_columns(params: &[ParamRef]) -> Vec<ParamColumn> {
     let mut out: Vec<ParamColumn> = Vec::new();
-    for path in paths {
-        if path == "preset" || path == "trajectory" {
+    for param in params {
+        let p = param.parameter();
+        if p.path == "preset" || p.path == "trajectory" {
             continue;
         }
-        let Ok(fp) = FieldPath::parse(path) else { continue };
-        let Some(leaf) = fp.keys.iter().try_fold(&defaults, |node, k| node.get(k)) else { continue };
-        let base = fp.keys.join("_");
-        let mut push = |name: String, index: Option<usize>, kind: ParamKind| {
+        let base = p.path.replace('.', "_");
+        let mut push = |name: String, param: ParamRef, kind: ParamKind| {
             if !out.iter().any(|c| c.name == name) {
-                out.push(ParamColumn { name, path: fp.keys.join("."), index, kind });
+                out.push(ParamColumn { name, param, kind });
             }
         };
-        match leaf {
-            Value::Array(items) => {
-                let names = element_names(&fp.keys);
-                let indices: Vec<usize> = match fp.index {
+        match &p.kind {
+            Kind::Vector(len) => {
+                let indices: Vec<usize> = match param.element() {
                     Some(i) => vec![i],
-                    None => (0..items.len()).collect(),
+                    None => (0..*len).collect(),
                 };
                 for i in indices {
-                    let suffix = names.get(i).map_or_else(|| i.to_string(), |s| s.to_string());
-                    push(format!("{base}_{suffix}"), Some(i), ParamKind::Float);
+                    let element = ParamRef::parse(&format!("{}[{i}]", p.path)).expect("an element of a vector");
+                    push(format!("{base}_{}", p.elements[i]), element, ParamKind::Float);
                 }
             }
-            Value::Bool(_) => push(base, None, ParamKind::Bool),
-            Value::String(_) => push(base, None, ParamKind::Text),
-            _ => push(base, None, ParamKind::Float),
+            Kind::Switch => push(base, *param, ParamKind::Bool),
+            Kind::Choice(_) => push(base, *param, ParamKind::Text),
+            Kind::Real | Kind::OptionalReal => push(base, *param, ParamKind::Float),
         }
     }
     out
@@ -102,7 +89,7 @@ pub fn param_columns(paths: &[String]) -> Vec<ParamColumn> {
 
 /// A parameter value of one row.
 #[derive(Debug, Clone, PartialEq)]
-pub enum ParamValue {
+pub enum Cell {
     /// For [`ParamKind::Float`].
     Float(Option<f64>),
     /// For [`ParamKind::Bool`].
@@ -112,19 +99,24 @@ pub enum ParamValue {
 }
 
 impl ParamColumn {
-    /// This column's value in a scenario tree.
-    pub fn extract(&self, tree: &Value) -> ParamValue {
-        let mut node = Some(tree);
-        for k in self.path.split('.') {
-            node = node.and_then(|n| n.get(k));
+    /// This column's value in a scenario.
+    pub fn extract(&self, scenario: &Scenario) -> Cell {
+        match (self.kind, self.param.read(scenario)) {
+            (ParamKind::Float, ParamValue::Real(x)) => Cell::Float(Some(x)),
+            (ParamKind::Float, _) => Cell::Float(None),
+            (ParamKind::Bool, ParamValue::Switch(b)) => Cell::Bool(Some(b)),
+            (ParamKind::Bool, _) => Cell::Bool(None),
+            (ParamKind::Text, ParamValue::Choice(name)) => Cell::Text(Some(name)),
+            (ParamKind::Text, _) => Cell::Text(None),
         }
-        if let Some(i) = self.index {
-            node = node.and_then(|n| n.get(i));
-        }
+    }
+
+    /// The null value of this column (for a run whose scenario could not be built).
+    pub fn null(&self) -> Cell {
         match self.kind {
-            ParamKind::Float => ParamValue::Float(node.and_then(Value::as_f64)),
-            ParamKind::Bool => ParamValue::Bool(node.and_then(Value::as_bool)),
-            ParamKind::Text => ParamValue::Text(node.and_then(Value::as_str).map(str::to_owned)),
+            ParamKind::Float => Cell::Float(None),
+            ParamKind::Bool => Cell::Bool(None),
+            ParamKind::Text => Cell::Text(None),
         }
     }
 }
@@ -145,7 +137,7 @@ pub struct ResultRow {
     /// Trajectory name.
     pub trajectory: String,
     /// Values of the parameter columns, in column order.
-    pub params: Vec<ParamValue>,
+    pub params: Vec<Cell>,
     /// The run's outcome.
     pub record: RunRecord,
 }
@@ -278,7 +270,7 @@ fn rows_to_batch(
             ParamKind::Float => Arc::new(
                 rows.iter()
                     .map(|r| match &r.params[i] {
-                        ParamValue::Float(v) => *v,
+                        Cell::Float(v) => *v,
                         _ => None,
                     })
                     .collect::<Float64Array>(),
@@ -286,7 +278,7 @@ fn rows_to_batch(
             ParamKind::Bool => Arc::new(
                 rows.iter()
                     .map(|r| match &r.params[i] {
-                        ParamValue::Bool(v) => *v,
+                        Cell::Bool(v) => *v,
                         _ => None,
                     })
                     .collect::<BooleanArray>(),
@@ -294,7 +286,7 @@ fn rows_to_batch(
             ParamKind::Text => Arc::new(
                 rows.iter()
                     .map(|r| match &r.params[i] {
-                        ParamValue::Text(v) => v.as_deref(),
+                        Cell::Text(v) => v.as_deref(),
                         _ => None,
                     })
                     .collect::<DictionaryArray<Int32Type>>(),

@@ -6,7 +6,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::Instant;
 
 use wmr_controller::{ControllerBuffers, SmcController};
-use wmr_model::{Metrics, NoProbe, Probe, StepSample, Termination, simulate as step_loop};
+use wmr_model::{Metrics, MetricsAccumulator, NoProbe, Probe, StepSample, Termination, simulate as step_loop};
 
 use crate::scenario::Scenario;
 
@@ -75,17 +75,18 @@ pub fn simulate_with_probe<P: Probe>(scenario: &Scenario, workspace: &mut Worksp
     let buffers = std::mem::take(&mut workspace.buffers);
     let result = catch_unwind(AssertUnwindSafe(|| {
         let mut law = SmcController::new(scenario.preset, &scenario.controller(), &experiment, buffers);
-        let outcome = step_loop(&experiment, &mut law, probe);
-        (outcome, law.into_buffers())
+        let mut probes = (MetricsAccumulator::new(&experiment), probe);
+        let outcome = step_loop(&experiment, &mut law, &mut probes);
+        (outcome, probes.0.finish(), law.into_buffers())
     }));
     let wall_time = start.elapsed().as_secs_f64();
     match result {
-        Ok((outcome, buffers)) => {
+        Ok((outcome, metrics, buffers)) => {
             workspace.buffers = buffers;
             let end_time = outcome.steps as f64 * experiment.solver.step;
             match outcome.termination {
                 Termination::Completed => {
-                    RunRecord { status: Status::Ok, message: None, end_time, metrics: Some(outcome.metrics), wall_time }
+                    RunRecord { status: Status::Ok, message: None, end_time, metrics: Some(metrics), wall_time }
                 }
                 Termination::Diverged { time, reason } => RunRecord {
                     status: Status::Diverged,

@@ -475,6 +475,21 @@ pub enum DesignKind {
     Sobol,
 }
 
+impl wmr_model::Named for DesignKind {
+    fn variants() -> Vec<Self> {
+        vec![DesignKind::Random, DesignKind::LatinHypercube, DesignKind::Sobol]
+    }
+    fn name(self) -> std::borrow::Cow<'static, str> {
+        std::borrow::Cow::Borrowed(match self {
+            DesignKind::Random => "random",
+            DesignKind::LatinHypercube => "lhs",
+            DesignKind::Sobol => "sobol",
+        })
+    }
+}
+
+wmr_model::by_name!(DesignKind);
+
 /// Unit-cube points of a random design: `samples` points in `dims` dimensions,
 /// as a row-major vector of length `samples * dims` (point `i`, dimension `d`
 /// at index `i * dims + d`), every coordinate in `[0, 1)`.

@@ -10,12 +10,14 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
-use serde_json::Value;
 use toml::Spanned;
 
 use super::design::{DesignKind, Distribution, linspace, logspace, stepped_range, unit_points};
 use super::spec::{BlockSpec, Entries, RandomSpec, SpecFile};
-use crate::scenario::{self, Scenario, ScenarioError, set_path, toml_to_json};
+use wmr_model::Named;
+
+use crate::params::{Kind, ParamRef, ParamValue};
+use crate::scenario::{Scenario, ScenarioError};
 
 /// The default cap on the number of runs of one sweep.
 pub const DEFAULT_MAX_RUNS: usize = 10_000_000;
@@ -73,13 +75,13 @@ impl fmt::Display for SpecError {
 
 impl std::error::Error for SpecError {}
 
-/// One column of a grid axis: a parameter path and its values.
+/// One column of a grid axis: a parameter and its values.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AxisColumn {
-    /// Parameter path, for example `surface.alpha`.
-    pub path: String,
+    /// The parameter, for example `surface.alpha`.
+    pub path: ParamRef,
     /// The values, in order.
-    pub values: Vec<Value>,
+    pub values: Vec<ParamValue>,
     /// Line of the axis in the sweep file.
     pub line: usize,
 }
@@ -106,12 +108,12 @@ impl Axis {
 /// A sampled parameter of a random design.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RandomAxis {
-    /// Parameter path.
-    pub path: String,
+    /// The parameter.
+    pub path: ParamRef,
     /// Its distribution over the unit coordinate.
     pub distribution: Distribution,
     /// The options of a `choice` distribution.
-    pub choices: Vec<Value>,
+    pub choices: Vec<ParamValue>,
     /// Line of the axis in the sweep file.
     pub line: usize,
 }
@@ -150,14 +152,15 @@ pub struct Block {
     /// Line of the block header.
     pub line: usize,
     /// Values fixed in this block, with their lines.
-    pub set: Vec<(String, Value, usize)>,
+    pub set: Vec<(ParamRef, ParamValue, usize)>,
     /// Grid axes, first varying slowest.
     pub axes: Vec<Axis>,
     /// Grid only, or a random design too.
     pub kind: BlockKind,
     /// Number of runs.
     pub runs: usize,
-    tree: Value,
+    /// The defaults with `[base]` and the block's `set` applied, before the axes.
+    scenario: Scenario,
 }
 
 /// The resolved parameters of one run.
@@ -169,8 +172,8 @@ pub struct Point {
     pub block: usize,
     /// Replicate of a random design (0 otherwise).
     pub replicate: u32,
-    /// Grid and random overrides, applied on top of the block's tree.
-    pub overrides: Vec<(String, Value)>,
+    /// Grid and random overrides, applied on top of the block's fixed values.
+    pub overrides: Vec<(ParamRef, ParamValue)>,
 }
 
 /// A validated sweep: blocks of runs with stable indices `0..len()`.
@@ -187,10 +190,9 @@ pub struct Sweep {
     /// The blocks.
     pub blocks: Vec<Block>,
     /// `[base]` values with their lines.
-    pub base: Vec<(String, Value, usize)>,
+    pub base: Vec<(ParamRef, ParamValue, usize)>,
     starts: Vec<usize>,
     total: usize,
-    work: f64,
 }
 
 /// Error context while resolving one part of the file.
@@ -268,10 +270,19 @@ fn numbers<const N: usize>(v: &toml::Value) -> Option<[f64; N]> {
     Some(out)
 }
 
-/// Checks that `path` names a scenario parameter (by setting it in a scratch tree).
-fn check_path(ctx: &Ctx, path: &str, offset: usize) -> Result<(), SpecError> {
-    set_path(&mut Scenario::default().to_tree(), path, Value::Null)
-        .map_err(|e| ctx.err(Some(offset), Some(path), None, e.to_string()))
+/// Resolves `path` to a scenario parameter.
+fn resolve_path(ctx: &Ctx, path: &str, offset: usize) -> Result<ParamRef, SpecError> {
+    ParamRef::parse(path).map_err(|e| ctx.err(Some(offset), Some(path), None, e.to_string()))
+}
+
+/// One value written for `param`, typed.
+fn typed(ctx: &Ctx, param: &ParamRef, v: &toml::Value, offset: usize) -> Result<ParamValue, SpecError> {
+    param.value_from_toml(v).map_err(|e| ctx.err(Some(offset), Some(&param.path()), Some(show(v)), e))
+}
+
+/// True for a parameter that takes numbers (a generator or a numeric distribution).
+fn numeric(param: &ParamRef) -> bool {
+    param.element().is_some() || matches!(param.parameter().kind, Kind::Real | Kind::OptionalReal | Kind::Vector(_))
 }
 
 /// The number of values an axis spec will produce, computed without generating them.
@@ -317,16 +328,20 @@ fn axis_len(ctx: &Ctx, path: &str, v: &toml::Value, offset: usize) -> Result<usi
 }
 
 /// The values of an axis spec whose length was checked by [`axis_len`].
-fn axis_values(ctx: &Ctx, path: &str, v: &toml::Value, offset: usize) -> Result<Vec<Value>, SpecError> {
-    let err = |msg: String| ctx.err(Some(offset), Some(path), Some(show(v)), msg);
-    let floats = |xs: Vec<f64>| xs.into_iter().map(Value::from).collect();
+fn axis_values(ctx: &Ctx, param: &ParamRef, v: &toml::Value, offset: usize) -> Result<Vec<ParamValue>, SpecError> {
+    let path = param.path();
+    let err = |msg: String| ctx.err(Some(offset), Some(&path), Some(show(v)), msg);
+    let floats = |xs: Vec<f64>| xs.into_iter().map(ParamValue::Real).collect();
     match v {
-        toml::Value::Array(a) => Ok(a.iter().map(toml_to_json).collect()),
+        toml::Value::Array(a) => a.iter().map(|x| typed(ctx, param, x, offset)).collect(),
         toml::Value::Table(t) => {
             let (kind, args) = t.iter().next().expect("checked by axis_len");
             let [a, b, c] = numbers::<3>(args).unwrap_or_default();
+            if kind != "values" && !numeric(param) {
+                return Err(err(format!("`{kind}` generates numbers; `{path}` takes {}", describe(param))));
+            }
             match kind.as_str() {
-                "values" => axis_values(ctx, path, args, offset),
+                "values" => axis_values(ctx, param, args, offset),
                 "linspace" => linspace(a, b, c as usize).map(floats).map_err(|e| err(e.to_string())),
                 "logspace" => logspace(a, b, c as usize).map(floats).map_err(|e| err(e.to_string())),
                 _ => stepped_range(a, b, c, usize::MAX).map(floats).map_err(|e| err(e.to_string())),
@@ -336,8 +351,18 @@ fn axis_values(ctx: &Ctx, path: &str, v: &toml::Value, offset: usize) -> Result<
     }
 }
 
-fn random_axis(ctx: &Ctx, path: &str, v: &toml::Value, offset: usize) -> Result<RandomAxis, SpecError> {
-    let err = |msg: String| ctx.err(Some(offset), Some(path), Some(show(v)), msg);
+/// What a parameter takes, in words.
+fn describe(param: &ParamRef) -> String {
+    match &param.parameter().kind {
+        Kind::Switch => "true or false".into(),
+        Kind::Choice(options) => format!("one of {}", options.join(", ")),
+        _ => "numbers".into(),
+    }
+}
+
+fn random_axis(ctx: &Ctx, param: ParamRef, v: &toml::Value, offset: usize) -> Result<RandomAxis, SpecError> {
+    let path = param.path();
+    let err = |msg: String| ctx.err(Some(offset), Some(&path), Some(show(v)), msg);
     let expected = || {
         err(format!(
             "a random axis is a table with one of: {} (for example {{ uniform = [1, 20] }})",
@@ -364,27 +389,29 @@ fn random_axis(ctx: &Ctx, path: &str, v: &toml::Value, offset: usize) -> Result<
             (Distribution::IntUniform { low: low as i64, high: high as i64 }, vec![])
         }
         "choice" => {
-            let options: Vec<Value> = args
+            let options = args
                 .as_array()
                 .ok_or_else(|| err("`choice` takes a list of options".into()))?
                 .iter()
-                .map(toml_to_json)
-                .collect();
+                .map(|o| typed(ctx, &param, o, offset))
+                .collect::<Result<Vec<_>, _>>()?;
             (Distribution::Choice { count: options.len() }, options)
         }
         _ => return Err(expected()),
     };
+    if !matches!(distribution, Distribution::Choice { .. }) && !numeric(&param) {
+        return Err(err(format!("`{kind}` draws numbers; `{path}` takes {}", describe(&param))));
+    }
     distribution.validate().map_err(|e| err(e.to_string()))?;
-    Ok(RandomAxis { path: path.to_owned(), distribution, choices, line: ctx.line(offset) })
+    Ok(RandomAxis { path: param, distribution, choices, line: ctx.line(offset) })
 }
 
 impl RandomAxis {
-    fn value(&self, u: f64) -> Value {
+    fn value(&self, u: f64) -> ParamValue {
         let x = self.distribution.map_unit(u);
         match self.distribution {
             Distribution::Choice { .. } => self.choices[x as usize].clone(),
-            Distribution::IntUniform { .. } => Value::from(x as i64),
-            _ => Value::from(x),
+            _ => ParamValue::Real(x),
         }
     }
 }
@@ -395,32 +422,29 @@ fn nonnegative(ctx: &Ctx, what: &str, v: &Spanned<i64>) -> Result<u64, SpecError
     })
 }
 
-/// Resolved fixed values `(path, value, line)` of a `[base]` or `set` table.
-fn fixed(ctx: &Ctx, entries: &Entries) -> Result<Vec<(String, Value, usize)>, SpecError> {
+/// Resolved fixed values `(parameter, value, line)` of a `[base]` or `set` table.
+fn fixed(ctx: &Ctx, entries: &Entries) -> Result<Vec<(ParamRef, ParamValue, usize)>, SpecError> {
     flatten(entries, &[])
         .into_iter()
         .map(|(path, v, offset)| {
-            check_path(ctx, &path, offset)?;
-            Ok((path, toml_to_json(&v), ctx.line(offset)))
+            let param = resolve_path(ctx, &path, offset)?;
+            Ok((param, typed(ctx, &param, &v, offset)?, ctx.line(offset)))
         })
         .collect()
 }
 
-fn apply_fixed(ctx: &Ctx, tree: &mut Value, values: &[(String, Value, usize)]) -> Result<(), SpecError> {
-    for (path, value, line) in values {
-        set_path(tree, path, value.clone()).map_err(|e| SpecError {
-            line: Some(*line),
-            value: Some(value.to_string()),
-            ..ctx.err(None, Some(path), None, e.to_string())
-        })?;
+fn apply_fixed(scenario: &mut Scenario, values: &[(ParamRef, ParamValue, usize)]) {
+    for (param, value, _) in values {
+        param.apply(scenario, value);
     }
-    Ok(())
 }
 
 /// True if two paths set overlapping values (equal, or a vector and one of its elements).
 fn overlap(a: &str, b: &str) -> bool {
-    let base = |p: &str| p.split('[').next().unwrap_or(p).to_owned();
-    a == b || (base(a) == base(b) && (!a.contains('[') || !b.contains('[')))
+    match (ParamRef::parse(a), ParamRef::parse(b)) {
+        (Ok(a), Ok(b)) => a.overlaps(&b),
+        _ => a == b,
+    }
 }
 
 /// Refuses a block that sets the same parameter in two places (two axes, or an axis and
@@ -493,8 +517,8 @@ impl Sweep {
             ));
         }
         let base = fixed(&ctx, &file.base)?;
-        let mut base_tree = Scenario::default().to_tree();
-        apply_fixed(&ctx, &mut base_tree, &base)?;
+        let mut base_scenario = Scenario::default();
+        apply_fixed(&mut base_scenario, &base);
 
         let top_level = !file.set.is_empty() || !file.grid.is_empty() || !file.zip.is_empty() || file.random.is_some();
         if top_level && !file.blocks.is_empty() {
@@ -539,13 +563,13 @@ impl Sweep {
             check_distinct(&ctx, p)?;
             let mut runs: usize = 1;
             for (path, v, offset) in flatten(p.grid, &GENERATORS) {
-                check_path(&ctx, &path, offset)?;
+                resolve_path(&ctx, &path, offset)?;
                 runs = runs.saturating_mul(axis_len(&ctx, &path, &v, offset)?);
             }
             for group in p.zip {
                 let mut len = None;
                 for (path, v, offset) in flatten(group, &GENERATORS) {
-                    check_path(&ctx, &path, offset)?;
+                    resolve_path(&ctx, &path, offset)?;
                     let n = axis_len(&ctx, &path, &v, offset)?;
                     match len {
                         None => len = Some(n),
@@ -599,10 +623,11 @@ impl Sweep {
             let name = p.name.clone().unwrap_or_else(|| format!("block-{i}"));
             ctx.block = Some(name.clone());
             let set = fixed(&ctx, p.set)?;
-            let mut tree = base_tree.clone();
-            apply_fixed(&ctx, &mut tree, &set)?;
+            let mut scenario = base_scenario;
+            apply_fixed(&mut scenario, &set);
             let mut axes = Vec::new();
             for (path, v, offset) in flatten(p.grid, &GENERATORS) {
+                let path = resolve_path(&ctx, &path, offset)?;
                 let values = axis_values(&ctx, &path, &v, offset)?;
                 axes.push(Axis { columns: vec![AxisColumn { path, values, line: ctx.line(offset) }] });
             }
@@ -610,6 +635,7 @@ impl Sweep {
                 let columns = flatten(group, &GENERATORS)
                     .into_iter()
                     .map(|(path, v, offset)| {
+                        let path = resolve_path(&ctx, &path, offset)?;
                         let values = axis_values(&ctx, &path, &v, offset)?;
                         Ok(AxisColumn { path, values, line: ctx.line(offset) })
                     })
@@ -622,7 +648,7 @@ impl Sweep {
                 None => BlockKind::Grid,
                 Some(r) => BlockKind::Random(Self::random_block(&ctx, r, max_runs)?),
             };
-            blocks.push(Block { name, line: ctx.line(p.offset), set, axes, kind, runs, tree });
+            blocks.push(Block { name, line: ctx.line(p.offset), set, axes, kind, runs, scenario });
         }
         ctx.block = None;
         let mut starts = Vec::with_capacity(blocks.len());
@@ -640,33 +666,27 @@ impl Sweep {
             base,
             starts,
             total,
-            work: 0.0,
         };
-        let work = sweep.validate_all()?;
-        Ok(Sweep { work, ..sweep })
+        sweep.validate_all()?;
+        Ok(sweep)
     }
 
     fn random_block(ctx: &Ctx, r: &RandomSpec, max_runs: usize) -> Result<RandomBlock, SpecError> {
-        let design = match r.design.get_ref().as_str() {
-            "random" => DesignKind::Random,
-            "lhs" => DesignKind::LatinHypercube,
-            "sobol" => DesignKind::Sobol,
-            other => {
-                return Err(ctx.err(
-                    Some(r.design.span().start),
-                    None,
-                    Some(format!("{other:?}")),
-                    "`design` is one of: random, lhs, sobol",
-                ));
-            }
-        };
+        let design = DesignKind::from_name(r.design.get_ref()).ok_or_else(|| {
+            ctx.err(
+                Some(r.design.span().start),
+                None,
+                Some(format!("{:?}", r.design.get_ref())),
+                format!("`design` is one of: {}", DesignKind::names().join(", ")),
+            )
+        })?;
         let samples = nonnegative(ctx, "samples", &r.samples)? as usize;
         let replicates = r.replicates.as_ref().map_or(Ok(1), |v| nonnegative(ctx, "replicates", v))? as usize;
         let seed = r.seed.as_ref().map_or(Ok(0), |v| nonnegative(ctx, "seed", v))?;
         let mut axes = Vec::new();
         for (path, v, offset) in flatten(&r.axes, &DISTRIBUTIONS) {
-            check_path(ctx, &path, offset)?;
-            axes.push(random_axis(ctx, &path, &v, offset)?);
+            let param = resolve_path(ctx, &path, offset)?;
+            axes.push(random_axis(ctx, param, &v, offset)?);
         }
         if axes.is_empty() {
             return Err(ctx.err(Some(r.samples.span().start), None, None, "a random design needs at least one axis"));
@@ -719,14 +739,14 @@ impl Sweep {
         }
         for (axis, &pick) in block.axes.iter().zip(&picks) {
             for c in &axis.columns {
-                overrides.push((c.path.clone(), c.values[pick].clone()));
+                overrides.push((c.path, c.values[pick].clone()));
             }
         }
         if let Some((r, sample)) = random {
             let dims = r.axes.len();
             let u = &r.points[replicate][sample * dims..(sample + 1) * dims];
             for (axis, &ui) in r.axes.iter().zip(u) {
-                overrides.push((axis.path.clone(), axis.value(ui)));
+                overrides.push((axis.path, axis.value(ui)));
             }
         }
         Point { index, block: b, replicate: replicate as u32, overrides }
@@ -739,16 +759,16 @@ impl Sweep {
 
     /// The resolved scenario of a point from [`Sweep::point`].
     pub fn scenario_at(&self, point: &Point) -> Result<Scenario, ScenarioError> {
-        scenario::build(Some(&self.blocks[point.block].tree), &point.overrides)
+        self.blocks[point.block].scenario.with(&point.overrides)
     }
 
-    /// Every parameter path that varies within or between blocks (grid, zip, random
-    /// and block `set` keys), in order of first appearance.
-    pub fn varied_paths(&self) -> Vec<String> {
-        let mut out: Vec<String> = Vec::new();
-        let mut add = |p: &str| {
-            if !out.iter().any(|q| q == p) {
-                out.push(p.to_owned());
+    /// Every parameter that varies within or between blocks (grid, zip, random and
+    /// block `set` keys), in order of first appearance.
+    pub fn varied(&self) -> Vec<ParamRef> {
+        let mut out: Vec<ParamRef> = Vec::new();
+        let mut add = |p: &ParamRef| {
+            if !out.contains(p) {
+                out.push(*p);
             }
         };
         for b in &self.blocks {
@@ -761,31 +781,11 @@ impl Sweep {
         out
     }
 
-    /// Estimated cost of the whole sweep, in the units of [`Scenario::relative_cost`].
-    pub fn work(&self) -> f64 {
-        self.work
-    }
-
     /// Builds every scenario (in parallel) and reports the first invalid one, naming
-    /// the axis and value responsible where one is; returns the sweep's total work.
-    fn validate_all(&self) -> Result<f64, SpecError> {
-        let (first_bad, work) = (0..self.total)
-            .into_par_iter()
-            .map(|i| match self.scenario(i) {
-                Ok(s) => (None, s.relative_cost()),
-                Err(_) => (Some(i), 0.0),
-            })
-            .reduce(
-                || (None, 0.0),
-                |(a, wa), (b, wb)| {
-                    let first = match (a, b) {
-                        (Some(x), Some(y)) => Some(x.min(y)),
-                        (x, y) => x.or(y),
-                    };
-                    (first, wa + wb)
-                },
-            );
-        let Some(index) = first_bad else { return Ok(work) };
+    /// the axis and value responsible where one is.
+    fn validate_all(&self) -> Result<(), SpecError> {
+        let first_bad = (0..self.total).into_par_iter().find_first(|&i| self.scenario(i).is_err());
+        let Some(index) = first_bad else { return Ok(()) };
         let err = self.scenario(index).expect_err("found above");
         let point = self.point(index);
         let block = &self.blocks[point.block];
@@ -794,6 +794,7 @@ impl Sweep {
             ScenarioError::UnknownKey { path, .. }
             | ScenarioError::BadPath { path, .. }
             | ScenarioError::WrongType { path, .. } => vec![path.clone()],
+            ScenarioError::NotAnOverride(_) => vec![],
         };
         let matches = |axis_path: &str| {
             offending.iter().any(|p| {
@@ -814,24 +815,25 @@ impl Sweep {
         let lines = block
             .axes
             .iter()
-            .flat_map(|a| a.columns.iter().map(|c| (c.path.as_str(), c.line)))
+            .flat_map(|a| a.columns.iter().map(|c| (c.path, c.line)))
             .chain(match &block.kind {
-                BlockKind::Random(r) => r.axes.iter().map(|a| (a.path.as_str(), a.line)).collect::<Vec<_>>(),
+                BlockKind::Random(r) => r.axes.iter().map(|a| (a.path, a.line)).collect::<Vec<_>>(),
                 BlockKind::Grid => vec![],
             })
-            .chain(block.set.iter().map(|(p, _, l)| (p.as_str(), *l)))
-            .chain(self.base.iter().map(|(p, _, l)| (p.as_str(), *l)));
-        for (path, line) in lines {
-            if matches(path) {
-                located.axis = Some(path.to_owned());
+            .chain(block.set.iter().map(|(p, _, l)| (*p, *l)))
+            .chain(self.base.iter().map(|(p, _, l)| (*p, *l)));
+        for (param, line) in lines {
+            let path = param.path();
+            if matches(&path) {
+                located.axis = Some(path);
                 located.line = Some(line);
                 located.value = point
                     .overrides
                     .iter()
-                    .find(|(p, _)| p == path)
+                    .find(|(p, _)| *p == param)
                     .map(|(_, v)| v.to_string())
-                    .or_else(|| block.set.iter().find(|(p, _, _)| p == path).map(|(_, v, _)| v.to_string()))
-                    .or_else(|| self.base.iter().find(|(p, _, _)| p == path).map(|(_, v, _)| v.to_string()));
+                    .or_else(|| block.set.iter().find(|(p, _, _)| *p == param).map(|(_, v, _)| v.to_string()))
+                    .or_else(|| self.base.iter().find(|(p, _, _)| *p == param).map(|(_, v, _)| v.to_string()));
                 break;
             }
         }
@@ -842,16 +844,30 @@ impl Sweep {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use serde_json::json;
+
+    fn choice(name: &str) -> ParamValue {
+        ParamValue::Choice(name.to_owned())
+    }
+
+    fn r(x: f64) -> ParamValue {
+        ParamValue::Real(x)
+    }
 
     fn parse(text: &str) -> Result<Sweep, SpecError> {
         Sweep::parse(Path::new("test.toml"), text, DEFAULT_MAX_RUNS)
     }
 
-    fn values(sweep: &Sweep, path: &str) -> Vec<Value> {
+    fn values(sweep: &Sweep, path: &str) -> Vec<ParamValue> {
+        let path = ParamRef::parse(path).unwrap();
         (0..sweep.len())
             .map(|i| {
-                sweep.point(i).overrides.into_iter().find(|(p, _)| p == path).map(|(_, v)| v).unwrap_or(Value::Null)
+                sweep
+                    .point(i)
+                    .overrides
+                    .into_iter()
+                    .find(|(p, _)| *p == path)
+                    .map(|(_, v)| v)
+                    .unwrap_or(ParamValue::Absent)
             })
             .collect()
     }
@@ -871,11 +887,8 @@ preset = ["ismc", "fosmc-sta"]
         )
         .unwrap();
         assert_eq!(s.len(), 6);
-        assert_eq!(
-            values(&s, "preset"),
-            [json!("ismc"), json!("ismc"), json!("ismc"), json!("fosmc-sta"), json!("fosmc-sta"), json!("fosmc-sta")]
-        );
-        assert_eq!(values(&s, "surface.alpha"), [0.2, 0.4, 0.6, 0.2, 0.4, 0.6].map(|x| json!(x)));
+        assert_eq!(values(&s, "preset"), ["ismc", "ismc", "ismc", "fosmc-sta", "fosmc-sta", "fosmc-sta"].map(choice));
+        assert_eq!(values(&s, "surface.alpha"), [0.2, 0.4, 0.6, 0.2, 0.4, 0.6].map(r));
         // The integral preset fixes α at 0; the fractional one keeps it.
         assert_eq!(s.scenario(1).unwrap().surface.alpha, 0.0);
         assert_eq!(s.scenario(4).unwrap().surface.alpha, 0.4);
@@ -913,8 +926,11 @@ preset = "ismc"
         );
         assert_eq!(sc.fault.onset, 5.0);
         let last = s.scenario(6).unwrap();
-        assert_eq!((last.preset, last.fault.onset), (wmr_controller::Preset::Ismc, 5.0));
-        assert_eq!(s.varied_paths(), ["trajectory", "reaching.k1", "reaching.k2", "preset"]);
+        assert_eq!((last.preset, last.fault.onset), (wmr_controller::Preset::ISMC, 5.0));
+        assert_eq!(
+            s.varied().iter().map(ParamRef::path).collect::<Vec<_>>(),
+            ["trajectory", "reaching.k1", "reaching.k2", "preset"]
+        );
     }
 
     #[test]
@@ -937,7 +953,7 @@ preset = "ismc"
         assert_eq!(onset[0], 1.0);
         assert!((onset[1] - 10.0).abs() < 1e-12);
         assert_eq!(onset[2], 100.0);
-        assert_eq!(s.blocks[0].axes[2].columns[0].values, [json!(0.5), json!(0.75), json!(1.0)]);
+        assert_eq!(s.blocks[0].axes[2].columns[0].values, [r(0.5), r(0.75), r(1.0)]);
     }
 
     #[test]
@@ -986,7 +1002,7 @@ seed = 3
                 assert!((1.0..=100.0).contains(&x), "{design}: {x}");
             }
             let presets = values(&a, "preset");
-            assert!(presets.contains(&json!("ismc")) && presets.contains(&json!("fosmc-sta")), "{design}");
+            assert!(presets.contains(&choice("ismc")) && presets.contains(&choice("fosmc-sta")), "{design}");
         }
         // Sobol with 16 points: one per sixteenth of the unit interval in log space.
         let s = parse(&text("sobol", 1)).unwrap();
@@ -1007,7 +1023,7 @@ seed = 3
         assert_eq!(s.len(), 15);
         let alpha = values(&s, "surface.alpha");
         assert_eq!(alpha[..5], alpha[5..10], "the same design under each trajectory");
-        assert_eq!(values(&s, "trajectory")[5], json!("eight"));
+        assert_eq!(values(&s, "trajectory")[5], choice("eight"));
     }
 
     #[test]
@@ -1030,7 +1046,7 @@ seed = 3
         );
         assert_eq!(
             err("name = \"x\"\n[[block]]\nname = \"frac\"\n[block.grid]\n\"surface.alpha\" = [0.5, \"high\"]\n"),
-            "test.toml:5: block `frac`, axis `surface.alpha`, value \"high\": run 1: `surface.alpha`: invalid type: string \"high\", expected f64"
+            "test.toml:5: block `frac`, axis `surface.alpha`, value \"high\": expected a number, got \"high\""
         );
         assert_eq!(
             err(
@@ -1040,7 +1056,7 @@ seed = 3
         );
         assert_eq!(
             err("name = \"x\"\n[base]\n\"fault.loss\" = [0.5, 1.5]\n"),
-            "test.toml:3: block `main`, axis `fault.loss`, value [0.5,1.5]: run 0: fault.loss[1] = 1.5: expected a loss of effectiveness in [0, 1)"
+            "test.toml:3: block `main`, axis `fault.loss`, value [0.5, 1.5]: run 0: fault.loss[1] = 1.5: expected a loss of effectiveness in [0, 1)"
         );
         assert_eq!(
             err("name = \"x\"\n[[zip]]\n\"reaching.k1\" = [1, 2]\n\"reaching.k2\" = [1, 2, 3]\n"),
