@@ -355,6 +355,26 @@ pub fn stepped_range(start: f64, stop: f64, step: f64, max_len: usize) -> Result
     Ok(out)
 }
 
+/// The number a person writing `x` would have meant: the shortest decimal of at most 15
+/// significant digits within 4 units in the last place of `x`, or `x` itself when there
+/// is none. Generated axis values go through it, so that `linspace [0.05, 0.95, 37]`
+/// gives exactly `0.8` (not `0.7999999999999999`, the rounding error of `0.05 + 30 ×
+/// 0.025`), while values without a short decimal form, such as `1/6`, are left alone.
+pub fn as_written(x: f64) -> f64 {
+    if !x.is_finite() || x == 0.0 {
+        return x;
+    }
+    let tolerance = 4.0 * f64::EPSILON * x.abs();
+    for digits in 0..15 {
+        if let Ok(y) = format!("{x:.digits$e}").parse::<f64>()
+            && (y - x).abs() <= tolerance
+        {
+            return y;
+        }
+    }
+    x
+}
+
 /// A one-dimensional distribution mapped from a unit coordinate `u` in `[0, 1)`.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Distribution {
@@ -702,6 +722,23 @@ mod tests {
         // The span overflows f64 but every value is representable.
         let v = linspace(-f64::MAX, f64::MAX, 3).unwrap();
         assert_eq!(v, [-f64::MAX, 0.0, f64::MAX]);
+    }
+
+    #[test]
+    fn generated_values_are_the_decimals_a_person_means() {
+        let alpha = linspace(0.05, 0.95, 37).unwrap();
+        assert_eq!(alpha[30], 0.7999999999999999, "the rounding error this guards against");
+        for (i, &x) in alpha.iter().enumerate() {
+            let written: f64 = format!("{:.3}", 0.05 + 0.025 * i as f64).parse().unwrap();
+            assert_eq!(as_written(x), written, "value {i}");
+        }
+        assert_eq!(as_written(0.1 * 3.0), 0.3);
+        assert_eq!(as_written(1.0 / 6.0), 1.0 / 6.0, "no short decimal: left alone");
+        assert_eq!(as_written(std::f64::consts::PI), std::f64::consts::PI);
+        assert_eq!(as_written(1e-300 * 3.0), 3e-300);
+        assert_eq!(as_written(-0.7999999999999999), -0.8);
+        assert_eq!(as_written(123456.789), 123456.789);
+        assert!(as_written(f64::NAN).is_nan());
     }
 
     #[test]

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 use toml::Spanned;
 
-use super::design::{DesignKind, Distribution, linspace, logspace, stepped_range, unit_points};
+use super::design::{DesignKind, Distribution, as_written, linspace, logspace, stepped_range, unit_points};
 use super::spec::{BlockSpec, Entries, RandomSpec, SpecFile};
 use wmr_model::Named;
 
@@ -331,7 +331,7 @@ fn axis_len(ctx: &Ctx, path: &str, v: &toml::Value, offset: usize) -> Result<usi
 fn axis_values(ctx: &Ctx, param: &ParamRef, v: &toml::Value, offset: usize) -> Result<Vec<ParamValue>, SpecError> {
     let path = param.path();
     let err = |msg: String| ctx.err(Some(offset), Some(&path), Some(show(v)), msg);
-    let floats = |xs: Vec<f64>| xs.into_iter().map(ParamValue::Real).collect();
+    let floats = |xs: Vec<f64>| xs.into_iter().map(|x| ParamValue::Real(as_written(x))).collect();
     match v {
         toml::Value::Array(a) => a.iter().map(|x| typed(ctx, param, x, offset)).collect(),
         toml::Value::Table(t) => {
