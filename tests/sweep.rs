@@ -55,7 +55,7 @@ fn sweep() -> Sweep {
 fn run_rows(sweep: &Sweep, threads: usize) -> Vec<ResultRow> {
     let columns = param_columns(&sweep.varied());
     let mut rows = Vec::new();
-    let options = ExecuteOptions { threads };
+    let options = ExecuteOptions { threads, ..ExecuteOptions::default() };
     let summary = execute(sweep, &columns, &mut rows, options, &AtomicBool::new(false), &mut ()).unwrap();
     assert_eq!((summary.written, summary.total, summary.interrupted), (sweep.len(), sweep.len(), false));
     rows
@@ -150,7 +150,7 @@ fn parquet_round_trip_matches_single_runs() {
     meta.insert("wmr.sweep".to_owned(), "{\"name\":\"e2e\"}".to_owned());
     let mut writer = ResultsWriter::create(&path, columns.clone(), meta).unwrap();
     assert!(dir.join("runs.parquet.partial").exists() && !path.exists(), "written under a temporary name");
-    let options = ExecuteOptions { threads: 2 };
+    let options = ExecuteOptions { threads: 2, ..ExecuteOptions::default() };
     execute(&sweep, &columns, &mut writer, options, &AtomicBool::new(false), &mut ()).unwrap();
     writer.finish(&[("wmr.manifest".to_owned(), "{}".to_owned())]).unwrap();
     assert!(path.exists() && !dir.join("runs.parquet.partial").exists());

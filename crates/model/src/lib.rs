@@ -51,6 +51,6 @@ pub use params::{
 pub use plant::{InitialState, PlantParams, PlantState};
 pub use reference::{RefSample, ReferenceParams, Trajectory};
 pub use stepping::{
-    Command, Experiment, FeedbackLaw, Measurement, NoProbe, Outcome, Probe, SolverParams, StepSample, Termination,
-    simulate,
+    Command, Experiment, FeedbackLaw, GUARD_INTERVAL, Measurement, NoProbe, Outcome, Probe, SolverParams, StepSample,
+    Termination, simulate, simulate_guarded,
 };

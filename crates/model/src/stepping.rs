@@ -197,7 +197,17 @@ pub enum Termination {
         /// What diverged, in words.
         reason: String,
     },
+    /// The guard of [`simulate_guarded`] asked the run to stop.
+    Stopped {
+        /// Time in s reached.
+        time: f64,
+    },
 }
+
+/// How many steps a run takes between two questions to its guard ([`simulate_guarded`]):
+/// often enough that a run of any length stops within milliseconds, rarely enough to
+/// cost nothing.
+pub const GUARD_INTERVAL: usize = 1024;
 
 /// The result of one run.
 #[derive(Debug, Clone, PartialEq)]
@@ -211,6 +221,18 @@ pub struct Outcome {
 /// Runs one closed-loop simulation of `experiment` under the feedback `law`; the
 /// `probe` sees every step (the metrics are such a probe, [`crate::MetricsAccumulator`]).
 pub fn simulate<L: FeedbackLaw, P: Probe>(experiment: &Experiment, law: &mut L, probe: &mut P) -> Outcome {
+    simulate_guarded(experiment, law, probe, |_| true)
+}
+
+/// [`simulate`], asking `keep_going(n)` every [`GUARD_INTERVAL`] steps whether to go on;
+/// a `false` ends the run as [`Termination::Stopped`] (for interruption and time limits,
+/// which the caller decides).
+pub fn simulate_guarded<L: FeedbackLaw, P: Probe>(
+    experiment: &Experiment,
+    law: &mut L,
+    probe: &mut P,
+    mut keep_going: impl FnMut(usize) -> bool,
+) -> Outcome {
     let Experiment { plant, initial, trajectory, reference, fault, solver } = experiment;
     let h = solver.step;
     let steps = solver.steps();
@@ -221,6 +243,9 @@ pub fn simulate<L: FeedbackLaw, P: Probe>(experiment: &Experiment, law: &mut L, 
     };
 
     for n in 0..steps {
+        if n % GUARD_INTERVAL == 0 && n > 0 && !keep_going(n) {
+            return Outcome { termination: Termination::Stopped { time: n as f64 * h }, steps: n };
+        }
         let t = n as f64 * h;
         let r = trajectory.sample(reference, t);
         let [x, y, theta, v, omega] = state;
@@ -343,6 +368,35 @@ mod tests {
         let (e1, e2) = (err(0.1), err(0.05));
         let order = (e1 / e2).log2();
         assert!((order - 4.0).abs() < 0.3, "observed order {order} ({e1:e}, {e2:e})");
+    }
+
+    #[test]
+    fn a_guard_stops_the_run_at_its_next_question() {
+        struct Idle;
+        impl FeedbackLaw for Idle {
+            fn command(&mut self, _m: &Measurement) -> Command {
+                Command::default()
+            }
+            fn update(&mut self, _m: &Measurement, _applied: [f64; 2]) {}
+        }
+        let experiment = Experiment {
+            plant: PlantParams::default(),
+            initial: InitialState::default(),
+            trajectory: Trajectory::Circle,
+            reference: ReferenceParams::default(),
+            fault: NO_FAULT,
+            solver: SolverParams { duration: 10.0, ..SolverParams::default() },
+        };
+        let mut asked = Vec::new();
+        let out = simulate_guarded(&experiment, &mut Idle, &mut NoProbe, |n| {
+            asked.push(n);
+            n < 3 * GUARD_INTERVAL
+        });
+        assert_eq!(asked, [GUARD_INTERVAL, 2 * GUARD_INTERVAL, 3 * GUARD_INTERVAL]);
+        assert_eq!(out.steps, 3 * GUARD_INTERVAL);
+        assert_eq!(out.termination, Termination::Stopped { time: 3.0 * GUARD_INTERVAL as f64 * 1e-3 });
+        let whole = simulate(&experiment, &mut Idle, &mut NoProbe);
+        assert_eq!((whole.termination, whole.steps), (Termination::Completed, 10_000));
     }
 
     #[test]

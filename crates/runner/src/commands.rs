@@ -80,7 +80,7 @@ fn run(args: RunArgs) -> Result<ExitCode> {
         obj.insert("run_id".into(), json!(scenario.run_id()));
         obj.insert("preset".into(), json!(scenario.preset.to_string()));
         obj.insert("trajectory".into(), json!(scenario.trajectory.to_string()));
-        obj.insert("status".into(), json!(record.status.name()));
+        obj.insert("status".into(), json!(record.status.as_str()));
         obj.insert("message".into(), json!(record.message));
         obj.insert("end_time".into(), number(Some(record.end_time)));
         obj.insert("wall_time".into(), number(Some(record.wall_time)));
@@ -97,7 +97,7 @@ fn run(args: RunArgs) -> Result<ExitCode> {
             "{} on {}, {fault}: {} ({} s simulated in {:.3} s, run {})",
             scenario.preset.label(),
             scenario.trajectory,
-            record.status.name(),
+            record.status.as_str(),
             record.end_time,
             record.wall_time,
             scenario.run_id()
@@ -165,7 +165,14 @@ fn sweep(args: SweepArgs) -> Result<ExitCode> {
         );
     }
     let mut reporter = Reporter::new(&sweep, model, work, args.quiet);
-    let summary = execute(&sweep, &columns, &mut writer, ExecuteOptions { threads }, &stop, &mut reporter)?;
+    let summary = execute(
+        &sweep,
+        &columns,
+        &mut writer,
+        ExecuteOptions { threads, ..ExecuteOptions::default() },
+        &stop,
+        &mut reporter,
+    )?;
     let manifest =
         provenance.finish(&summary, "runs.parquet", columns.iter().map(|c| (c.name.clone(), c.param.path())).collect());
     let manifest_text = serde_json::to_string_pretty(&manifest)?;

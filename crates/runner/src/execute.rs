@@ -7,16 +7,22 @@ use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use wmr_model::Named;
+use rayon::prelude::*;
+use wmr_model::{Named, NoProbe};
 
 use crate::output::{ParamColumn, ResultRow};
-use crate::simulation::{RunRecord, Status, Workspace, simulate};
+use crate::simulation::{Limits, RunRecord, Workspace, simulate_within};
 use crate::sweep::Sweep;
 
-/// Where finished rows go, in index order.
+/// Where finished rows go.
 pub trait RowSink {
-    /// Takes one row.
+    /// Takes one row (in index order, except after an interruption).
     fn push(&mut self, row: ResultRow) -> anyhow::Result<()>;
+    /// Called about ten times a second: a durable sink flushes what has waited long
+    /// enough.
+    fn tick(&mut self) -> anyhow::Result<()> {
+        Ok(())
+    }
 }
 
 impl RowSink for crate::output::ResultsWriter {
@@ -49,22 +55,28 @@ pub trait Progress {
 impl Progress for () {}
 
 /// Options of [`execute`].
-#[derive(Debug, Clone, Copy)]
-pub struct ExecuteOptions {
+#[derive(Clone, Copy, Default)]
+pub struct ExecuteOptions<'a> {
     /// Worker threads; 0 for one per core.
     pub threads: usize,
+    /// Wall-clock limit of one run (a longer run is a `timeout` row).
+    pub timeout: Option<Duration>,
+    /// Step budget of one run (a longer run is a `timeout` row, not simulated).
+    pub max_steps: Option<usize>,
+    /// The runs to do; `None` for all of them (a resumed sweep skips the finished ones).
+    pub todo: Option<&'a (dyn Fn(usize) -> bool + Sync)>,
 }
 
 /// What a sweep execution did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Summary {
-    /// Runs in the sweep.
+    /// Runs this execution had to do.
     pub total: usize,
     /// Rows written.
     pub written: usize,
     /// Rows per status, in the order of [`Status::ALL`].
-    pub counts: [usize; 3],
-    /// True if the run stopped early on request.
+    pub counts: [usize; 4],
+    /// True if the execution stopped before doing every run.
     pub interrupted: bool,
     /// Wall time in s.
     pub elapsed: f64,
@@ -72,13 +84,19 @@ pub struct Summary {
     pub threads: usize,
 }
 
-/// The row of run `index`.
-pub fn run_one(sweep: &Sweep, columns: &[ParamColumn], index: usize, workspace: &mut Workspace) -> ResultRow {
+/// The row of run `index`; `None` if the sweep was interrupted while it ran.
+pub fn run_one(
+    sweep: &Sweep,
+    columns: &[ParamColumn],
+    index: usize,
+    workspace: &mut Workspace,
+    limits: Limits<'_>,
+) -> Option<ResultRow> {
     let point = sweep.point(index);
     let block = sweep.blocks[point.block].name.clone();
-    match sweep.scenario_at(&point) {
+    Some(match sweep.scenario_at(&point) {
         Ok(scenario) => {
-            let record = simulate(&scenario, workspace);
+            let record = simulate_within(&scenario, workspace, &mut NoProbe, limits)?;
             ResultRow {
                 index: index as u64,
                 run_id: scenario.run_id(),
@@ -100,43 +118,50 @@ pub fn run_one(sweep: &Sweep, columns: &[ParamColumn], index: usize, workspace: 
             params: columns.iter().map(ParamColumn::null).collect(),
             record: RunRecord::failed(e.to_string()),
         },
-    }
+    })
 }
 
 /// How far ahead of the writer a worker may start runs (bounds the reorder buffer).
 const WINDOW: usize = 4096;
 
-/// Runs every scenario of `sweep` (indices `0..len()`), handing rows to `sink` in
-/// index order.
+/// Runs the scenarios of `sweep` (every index of `0..len()` that `options.todo`
+/// accepts), handing each finished run's row to `sink`.
 ///
-/// Workers take indices in increasing order from a shared counter, so the runs started
-/// are always a prefix `0..k`. Once `stop` is set no new run starts, the runs in flight
-/// finish, and every finished run is handed to the sink: an interrupted sweep leaves
-/// exactly the rows `0..k`.
+/// Workers take indices in increasing order from a shared counter and the writer hands
+/// rows to the sink in index order as they complete. Once `stop` is set no new run
+/// starts and the runs in flight are abandoned within [`wmr_model::GUARD_INTERVAL`]
+/// steps (they are recomputed on resume); every run that did finish is still handed to
+/// the sink, the ones after an abandoned run out of order at the end.
 pub fn execute(
     sweep: &Sweep,
     columns: &[ParamColumn],
     sink: &mut dyn RowSink,
-    options: ExecuteOptions,
+    options: ExecuteOptions<'_>,
     stop: &AtomicBool,
     progress: &mut dyn Progress,
 ) -> anyhow::Result<Summary> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(options.threads).build()?;
     let threads = pool.current_num_threads();
-    let total = sweep.len();
+    let all = sweep.len();
+    let todo = |i: usize| options.todo.is_none_or(|f| f(i));
+    let total = match options.todo {
+        None => all,
+        Some(f) => (0..all).into_par_iter().filter(|&i| f(i)).count(),
+    };
     let start = Instant::now();
     progress.started(total, threads);
+    let limits = Limits { stop: Some(stop), timeout: options.timeout, max_steps: options.max_steps };
 
     let next = AtomicUsize::new(0);
     let written = AtomicUsize::new(0);
     let abort = AtomicBool::new(false);
     let halted = || stop.load(Ordering::Relaxed) || abort.load(Ordering::Relaxed);
     let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, ResultRow)>(4 * threads.max(1));
-    let mut counts = [0usize; 3];
+    let mut counts = [0usize; 4];
     let mut done = 0usize;
 
     let result: anyhow::Result<()> = std::thread::scope(|scope| {
-        let (next, written, halted) = (&next, &written, &halted);
+        let (next, written, halted, todo) = (&next, &written, &halted, &todo);
         scope.spawn(move || {
             pool.scope(|workers| {
                 for _ in 0..threads {
@@ -145,19 +170,21 @@ pub fn execute(
                         let mut workspace = Workspace::default();
                         while !halted() {
                             let i = next.fetch_add(1, Ordering::Relaxed);
-                            if i >= total {
+                            if i >= all {
                                 break;
                             }
-                            // Backpressure: stay within WINDOW of the writer. A run given up
-                            // here lies above every run in flight, so the finished runs
-                            // remain a prefix.
+                            if !todo(i) {
+                                continue;
+                            }
+                            // Backpressure: stay within WINDOW of the writer (bounds the
+                            // reorder buffer).
                             while i >= written.load(Ordering::Relaxed) + WINDOW {
                                 if halted() {
                                     return;
                                 }
                                 std::thread::sleep(Duration::from_millis(1));
                             }
-                            let row = run_one(sweep, columns, i, &mut workspace);
+                            let Some(row) = run_one(sweep, columns, i, &mut workspace, limits) else { return };
                             if tx.send((i, row)).is_err() {
                                 return;
                             }
@@ -170,32 +197,47 @@ pub fn execute(
 
         let mut pending = BTreeMap::new();
         let mut outcome = Ok(());
+        let fail = |e: anyhow::Error, outcome: &mut anyhow::Result<()>| {
+            if outcome.is_ok() {
+                *outcome = Err(e);
+            }
+            abort.store(true, Ordering::Relaxed);
+        };
         loop {
             match rx.recv_timeout(Duration::from_millis(100)) {
                 Ok((i, row)) => {
-                    counts[Status::ALL.iter().position(|s| *s == row.record.status).expect("known status")] += 1;
+                    counts[row.record.status.position()] += 1;
                     done += 1;
                     progress.finished(&row);
                     pending.insert(i, row);
                     let mut w = written.load(Ordering::Relaxed);
-                    while let Some(row) = pending.remove(&w) {
-                        if outcome.is_ok()
-                            && let Err(e) = sink.push(row)
-                        {
-                            outcome = Err(e);
-                            abort.store(true, Ordering::Relaxed);
+                    loop {
+                        if w < all && !todo(w) {
+                            w += 1;
+                        } else if let Some(row) = pending.remove(&w) {
+                            if outcome.is_ok()
+                                && let Err(e) = sink.push(row)
+                            {
+                                fail(e, &mut outcome);
+                            }
+                            w += 1;
+                        } else {
+                            break;
                         }
-                        w += 1;
                     }
                     written.store(w, Ordering::Relaxed);
                 }
                 Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
                 Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
             }
+            if outcome.is_ok()
+                && let Err(e) = sink.tick()
+            {
+                fail(e, &mut outcome);
+            }
             progress.tick();
         }
-        // Not reached in practice (finished runs form a prefix); kept so no finished
-        // run is ever dropped.
+        // Runs that finished after an abandoned one: kept, out of order.
         for (_, row) in std::mem::take(&mut pending) {
             if outcome.is_ok() {
                 outcome = sink.push(row);

@@ -68,6 +68,8 @@ pub struct StatusCounts {
     pub diverged: usize,
     /// Failed runs.
     pub failed: usize,
+    /// Runs stopped by their time limit or step budget.
+    pub timeout: usize,
 }
 
 impl Provenance {
@@ -98,6 +100,7 @@ impl Provenance {
                 ok: summary.counts[0],
                 diverged: summary.counts[1],
                 failed: summary.counts[2],
+                timeout: summary.counts[3],
             },
             interrupted: summary.interrupted,
             table: table.to_owned(),

@@ -299,7 +299,7 @@ fn rows_to_batch(
             rows.iter().map(|r| r.record.metrics.as_ref().and_then(|m| m.values()[k])).collect::<Float64Array>(),
         ));
     }
-    arrays.push(dict(&|r| r.record.status.name()));
+    arrays.push(dict(&|r| r.record.status.as_str()));
     arrays.push(Arc::new(rows.iter().map(|r| r.record.message.as_deref()).collect::<StringArray>()));
     arrays.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.record.end_time))));
     arrays.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.record.wall_time))));

@@ -98,7 +98,7 @@ impl Progress for Reporter<'_> {
         self.done += 1;
         match row.record.status {
             Status::Diverged => self.diverged += 1,
-            Status::Failed => self.failed += 1,
+            Status::Failed | Status::Timeout => self.failed += 1,
             Status::Ok => {}
         }
         if let Ok(s) = self.sweep.scenario(row.index as usize) {

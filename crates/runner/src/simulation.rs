@@ -2,11 +2,13 @@
 //! model's stepping loop, with the run's outcome turned into a [`RunRecord`] (a
 //! diverging or panicking simulation is a record with a status, never an error).
 
+use std::borrow::Cow;
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 use wmr_controller::{ControllerBuffers, SmcController};
-use wmr_model::{Metrics, MetricsAccumulator, NoProbe, Probe, StepSample, Termination, simulate as step_loop};
+use wmr_model::{Metrics, MetricsAccumulator, Named, NoProbe, Probe, StepSample, Termination, simulate_guarded};
 
 use crate::scenario::Scenario;
 
@@ -19,20 +21,51 @@ pub enum Status {
     Diverged,
     /// Could not be run (invalid scenario or an internal error).
     Failed,
+    /// Stopped by the run's time limit or step budget.
+    Timeout,
 }
 
 impl Status {
-    /// Every status, in a stable order.
-    pub const ALL: [Status; 3] = [Status::Ok, Status::Diverged, Status::Failed];
+    /// Every status, in a stable order (the order of counts in summaries).
+    pub const ALL: [Status; 4] = [Status::Ok, Status::Diverged, Status::Failed, Status::Timeout];
+
+    /// Position in [`Status::ALL`].
+    pub fn position(self) -> usize {
+        self as usize
+    }
 
     /// The name used in tables.
-    pub fn name(self) -> &'static str {
+    pub fn as_str(self) -> &'static str {
         match self {
             Status::Ok => "ok",
             Status::Diverged => "diverged",
             Status::Failed => "failed",
+            Status::Timeout => "timeout",
         }
     }
+}
+
+impl Named for Status {
+    fn variants() -> Vec<Self> {
+        Self::ALL.to_vec()
+    }
+    fn name(self) -> Cow<'static, str> {
+        Cow::Borrowed(self.as_str())
+    }
+}
+
+/// What may end a run early: an interruption of the whole sweep, and the limits of one
+/// run. The default has none.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Limits<'a> {
+    /// Set when the sweep is interrupted: the run is abandoned (no row; it is simply
+    /// recomputed on resume).
+    pub stop: Option<&'a AtomicBool>,
+    /// Wall-clock limit of one run: beyond it the run ends with status `timeout`.
+    pub timeout: Option<Duration>,
+    /// Largest number of steps a run may take: a longer run is a `timeout` row without
+    /// being simulated (deterministic, unlike the wall-clock limit).
+    pub max_steps: Option<usize>,
 }
 
 /// The result of one run: one row of a results table.
@@ -70,17 +103,39 @@ pub fn simulate(scenario: &Scenario, workspace: &mut Workspace) -> RunRecord {
 
 /// Runs `scenario` with a probe that sees every step (for traces).
 pub fn simulate_with_probe<P: Probe>(scenario: &Scenario, workspace: &mut Workspace, probe: &mut P) -> RunRecord {
+    simulate_within(scenario, workspace, probe, Limits::default()).expect("nothing interrupts a run without limits")
+}
+
+/// Runs `scenario` within `limits`; `None` if the sweep was interrupted while it ran.
+pub fn simulate_within<P: Probe>(
+    scenario: &Scenario,
+    workspace: &mut Workspace,
+    probe: &mut P,
+    limits: Limits<'_>,
+) -> Option<RunRecord> {
     let start = Instant::now();
     let experiment = scenario.experiment();
+    let steps = experiment.solver.steps();
+    if let Some(budget) = limits.max_steps
+        && steps > budget
+    {
+        return Some(RunRecord {
+            status: Status::Timeout,
+            message: Some(format!("{steps} steps exceed the step budget of {budget} per run")),
+            ..RunRecord::failed(String::new())
+        });
+    }
+    let interrupted = || limits.stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    let timed_out = || limits.timeout.is_some_and(|t| start.elapsed() > t);
     let buffers = std::mem::take(&mut workspace.buffers);
     let result = catch_unwind(AssertUnwindSafe(|| {
         let mut law = SmcController::new(scenario.preset, &scenario.controller(), &experiment, buffers);
         let mut probes = (MetricsAccumulator::new(&experiment), probe);
-        let outcome = step_loop(&experiment, &mut law, &mut probes);
+        let outcome = simulate_guarded(&experiment, &mut law, &mut probes, |_| !interrupted() && !timed_out());
         (outcome, probes.0.finish(), law.into_buffers())
     }));
     let wall_time = start.elapsed().as_secs_f64();
-    match result {
+    Some(match result {
         Ok((outcome, metrics, buffers)) => {
             workspace.buffers = buffers;
             let end_time = outcome.steps as f64 * experiment.solver.step;
@@ -95,6 +150,17 @@ pub fn simulate_with_probe<P: Probe>(scenario: &Scenario, workspace: &mut Worksp
                     metrics: None,
                     wall_time,
                 },
+                Termination::Stopped { .. } if interrupted() => return None,
+                Termination::Stopped { time } => RunRecord {
+                    status: Status::Timeout,
+                    message: Some(format!(
+                        "stopped at t = {time} s by the run timeout of {} s",
+                        limits.timeout.map_or(0.0, |t| t.as_secs_f64())
+                    )),
+                    end_time,
+                    metrics: None,
+                    wall_time,
+                },
             }
         }
         Err(panic) => {
@@ -105,7 +171,7 @@ pub fn simulate_with_probe<P: Probe>(scenario: &Scenario, workspace: &mut Worksp
                 .unwrap_or_else(|| "unknown panic".into());
             RunRecord { wall_time, ..RunRecord::failed(format!("internal error: {what}")) }
         }
-    }
+    })
 }
 
 /// Column names of a trace, in the order of [`Trace::columns`].
