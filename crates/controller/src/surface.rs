@@ -90,8 +90,10 @@ impl Surface {
         mut integral: FractionalIntegral,
     ) -> Self {
         let (alpha, epsilon) = params.effective_order(kind);
+        let gamma = alpha - 1.0;
         match params.method {
-            FractionalMethod::GlFull => integral.reset(alpha - 1.0, h, steps),
+            FractionalMethod::GlFull => integral.reset(gamma, h, steps),
+            FractionalMethod::GlFast => integral.reset_fast_for(gamma, h, steps),
         }
         Self { lambda: params.lambda, epsilon, h, integral, previous: [0.0; 2] }
     }

@@ -8,12 +8,25 @@
 //! the identity. [`FractionalIntegral`] evaluates the sum on a stream of two-channel
 //! samples with preallocated weights and history, so a step allocates nothing.
 //! [`FractionalMethod`] names the selectable evaluation methods; the full-memory sum
-//! (`gl-full`) is the reference every faster method is measured against.
+//! (`gl-full`) is the reference every faster method is measured against:
+//!
+//! - `gl-full`: every weight, every sample; `O(n)` per step and `O(n)` memory.
+//! - `gl-fast`: the first [`soe::HEAD`] weights exact and the tail as a sum of
+//!   exponentials, each one recursive state ([`soe`] derives it); `O(1)` per step in `n`,
+//!   equal to `gl-full` to about 1e-12 relative.
+//!
+//! For `γ = −1` every method uses the exact running sum.
+
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+pub mod soe;
 #[cfg(test)]
 mod tests;
+
+pub use soe::SoeKernel;
+use soe::{HEAD, Node};
 
 /// How the fractional operator of the sliding surface is evaluated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -22,13 +35,20 @@ pub enum FractionalMethod {
     /// The full-memory Grünwald–Letnikov sum: exact to the definition, `O(n)` per step.
     #[default]
     GlFull,
+    /// The exact head and a sum-of-exponentials tail ([`SoeKernel`]): `O(1)` per step in
+    /// `n` (about 100 recursive states per channel), within about 1e-12 of `gl-full`.
+    GlFast,
 }
 
 impl FractionalMethod {
+    /// Every method, the reference first.
+    pub const ALL: [FractionalMethod; 2] = [FractionalMethod::GlFull, FractionalMethod::GlFast];
+
     /// The name used in configuration files and tables.
     pub fn name(self) -> &'static str {
         match self {
             FractionalMethod::GlFull => "gl-full",
+            FractionalMethod::GlFast => "gl-fast",
         }
     }
 }
@@ -60,48 +80,111 @@ pub fn grunwald_letnikov(gamma: f64, h: f64, f: &[f64]) -> Vec<f64> {
     (0..f.len()).map(|n| scale * (0..=n).map(|k| w[k] * f[n - k]).sum::<f64>()).collect()
 }
 
+/// How a [`FractionalIntegral`] evaluates its sum.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+enum Mode {
+    #[default]
+    Full,
+    Running,
+    Fast,
+}
+
 /// A streaming fractional operator of order `γ` on two channels at once.
 ///
 /// Each [`push`](FractionalIntegral::push) appends the current samples and returns the
 /// operator's value at the current step. `γ = −1` uses a running sum (the GL weights are
-/// all 1 there); any other order keeps the full history.
+/// all 1 there); any other order is evaluated by the method the operator was last reset
+/// for: [`reset`](Self::reset) keeps the full history (`gl-full`),
+/// [`reset_fast`](Self::reset_fast) a short exact head and one recursive state per
+/// exponential of a [`SoeKernel`] (`gl-fast`). Every reset reuses the allocations.
 #[derive(Debug, Clone, Default)]
 pub struct FractionalIntegral {
     gamma: f64,
     scale: f64,
-    running: bool,
+    mode: Mode,
     sum: [f64; 2],
-    /// Weights in reverse order: `reversed[capacity − 1 − k] = w_k`.
+    /// Weights in reverse order: `reversed[len − 1 − k] = w_k` (`gl-full`).
     reversed: Vec<f64>,
     history: [Vec<f64>; 2],
+    /// `gl-fast`: the last samples, for the exact head.
+    ring: Ring,
+    kernel: Option<Arc<SoeKernel>>,
+    /// `gl-fast`: the state `U_j` of each exponential, for both channels.
+    tail: Vec<TailState>,
+    /// `gl-fast`: steps since the tail states were last flushed.
+    unflushed: usize,
 }
 
 impl FractionalIntegral {
-    /// An operator of order `gamma` at step `h` for at most `capacity` samples.
+    /// A full-memory (`gl-full`) operator of order `gamma` at step `h` for at most
+    /// `capacity` samples.
     pub fn new(gamma: f64, h: f64, capacity: usize) -> Self {
         let mut op = Self::default();
         op.reset(gamma, h, capacity);
         op
     }
 
-    /// Restarts the operator with new settings, reusing the allocations.
+    /// A `gl-fast` operator with `kernel`'s order, step and horizon.
+    pub fn fast(kernel: Arc<SoeKernel>) -> Self {
+        let mut op = Self::default();
+        op.reset_fast(kernel);
+        op
+    }
+
+    /// Restarts the operator as `gl-full`, reusing the allocations.
     pub fn reset(&mut self, gamma: f64, h: f64, capacity: usize) {
-        self.gamma = gamma;
-        self.scale = h.powf(-gamma);
-        self.running = gamma == -1.0;
-        self.sum = [0.0; 2];
+        let running = self.start(gamma, h);
         for channel in &mut self.history {
             channel.clear();
         }
-        if self.running {
+        if running {
             self.reversed.clear();
             return;
         }
+        self.mode = Mode::Full;
         fill_weights(gamma, capacity, &mut self.reversed);
         self.reversed.reverse();
         for channel in &mut self.history {
             channel.reserve(capacity);
         }
+    }
+
+    /// Restarts the operator as `gl-fast` with `kernel`, reusing the allocations.
+    pub fn reset_fast(&mut self, kernel: Arc<SoeKernel>) {
+        let running = self.start(kernel.order(), 1.0);
+        self.scale = kernel.scale();
+        if !running {
+            self.mode = Mode::Fast;
+            self.ring.reset(HEAD);
+            self.tail.clear();
+            self.tail.resize(kernel.node_count(), TailState::default());
+            self.unflushed = 0;
+        }
+        self.kernel = Some(kernel);
+    }
+
+    /// Restarts the operator as `gl-fast` for `(gamma, h, horizon)`, reusing the kernel
+    /// it holds if that is the kernel for these settings, or building one.
+    pub fn reset_fast_for(&mut self, gamma: f64, h: f64, horizon: usize) {
+        let kernel = match &self.kernel {
+            Some(k) if k.is_for(gamma, h, horizon) => Arc::clone(k),
+            _ => Arc::new(SoeKernel::new(gamma, h, horizon)),
+        };
+        self.reset_fast(kernel);
+    }
+
+    /// The `gl-fast` kernel the operator holds, if it has been reset for `gl-fast` once.
+    pub fn kernel(&self) -> Option<&Arc<SoeKernel>> {
+        self.kernel.as_ref()
+    }
+
+    /// Sets the order and scale and clears the running sum; whether `γ = −1`.
+    fn start(&mut self, gamma: f64, h: f64) -> bool {
+        self.gamma = gamma;
+        self.scale = h.powf(-gamma);
+        self.mode = Mode::Running;
+        self.sum = [0.0; 2];
+        gamma == -1.0
     }
 
     /// The order `γ`.
@@ -112,14 +195,27 @@ impl FractionalIntegral {
     /// Appends `f[n]` for both channels and returns `D^γ f[n]`.
     ///
     /// # Panics
-    /// If more samples are pushed than the capacity given at construction.
+    /// For `gl-full`, if more samples are pushed than the capacity given at the reset.
+    /// `gl-fast` takes any number of samples (`gl-fast` is accurate to the
+    /// kernel's horizon).
     #[inline]
     pub fn push(&mut self, f: [f64; 2]) -> [f64; 2] {
-        if self.running {
-            self.sum[0] += f[0];
-            self.sum[1] += f[1];
-            return [self.scale * self.sum[0], self.scale * self.sum[1]];
+        match self.mode {
+            Mode::Running => self.push_running(f),
+            Mode::Full => self.push_full(f),
+            Mode::Fast => self.push_fast(f),
         }
+    }
+
+    #[inline]
+    fn push_running(&mut self, f: [f64; 2]) -> [f64; 2] {
+        self.sum[0] += f[0];
+        self.sum[1] += f[1];
+        [self.scale * self.sum[0], self.scale * self.sum[1]]
+    }
+
+    #[inline]
+    fn push_full(&mut self, f: [f64; 2]) -> [f64; 2] {
         self.history[0].push(f[0]);
         self.history[1].push(f[1]);
         let len = self.history[0].len();
@@ -128,6 +224,128 @@ impl FractionalIntegral {
         let (a, b) = dot2(weights, &self.history[0], &self.history[1]);
         [self.scale * a, self.scale * b]
     }
+
+    #[inline]
+    fn push_fast(&mut self, f: [f64; 2]) -> [f64; 2] {
+        let Some(kernel) = &self.kernel else { unreachable!("gl-fast without a kernel") };
+        let leaving = self.ring.push(f);
+        let tail = advance_tail(kernel.nodes(), &mut self.tail, leaving);
+        self.unflushed += 1;
+        if self.unflushed == FLUSH_EVERY {
+            self.unflushed = 0;
+            flush_tail(&mut self.tail);
+        }
+        let (a, b) = self.ring.window();
+        let head = kernel.reversed_head();
+        let (a, b) = dot2(&head[head.len() - a.len()..], a, b);
+        [self.scale * (a + tail[0]), self.scale * (b + tail[1])]
+    }
+}
+
+/// The last `len` samples of both channels, each stored twice (at `p` and `p + len`) so
+/// that the window is one contiguous slice, oldest first.
+#[derive(Debug, Clone, Default)]
+struct Ring {
+    len: usize,
+    /// Where the next sample goes.
+    pos: usize,
+    filled: usize,
+    /// Channel 0 in `[0, 2 len)`, channel 1 in `[2 len, 4 len)`.
+    buf: Vec<f64>,
+}
+
+impl Ring {
+    fn reset(&mut self, len: usize) {
+        self.len = len;
+        self.pos = 0;
+        self.filled = 0;
+        self.buf.clear();
+        self.buf.resize(4 * len, 0.0);
+    }
+
+    /// Stores `f` and returns the samples it replaces, `f[n − len]` (0 while filling).
+    #[inline]
+    fn push(&mut self, f: [f64; 2]) -> [f64; 2] {
+        let (m, p) = (self.len, self.pos);
+        let (a, b) = self.buf.split_at_mut(2 * m);
+        let old = [a[p], b[p]];
+        (a[p], a[p + m], b[p], b[p + m]) = (f[0], f[0], f[1], f[1]);
+        self.pos = if p + 1 == m { 0 } else { p + 1 };
+        self.filled = (self.filled + 1).min(m);
+        old
+    }
+
+    /// The stored samples of both channels, oldest first, the last pushed at the end.
+    #[inline]
+    fn window(&self) -> (&[f64], &[f64]) {
+        let m = self.len;
+        let last = if self.pos == 0 { 2 * m - 1 } else { self.pos - 1 + m };
+        let start = last + 1 - self.filled;
+        let (a, b) = self.buf.split_at(2 * m);
+        (&a[start..=last], &b[start..=last])
+    }
+}
+
+/// Advances every `U_j ← U_j + (f − d_j U_j)` and returns `Σ_j a_j U_j` per channel,
+/// with four partial sums in a fixed order as in [`dot2`].
+///
+/// The addition is compensated (Kahan): a decrement `d_j U_j` of a few units in the last
+/// place of `U_j` would otherwise be rounded the same way at every step, a systematic
+/// error of the decay that grows to `k · 1e-16` in `r_j^k`.
+#[inline]
+fn advance_tail(nodes: &[Node], states: &mut [TailState], input: [f64; 2]) -> [f64; 2] {
+    const LANES: usize = 4;
+    let mut acc = [[0.0; 2]; LANES];
+    let whole = nodes.len() - nodes.len() % LANES;
+    let (nc, nr) = nodes.split_at(whole);
+    let (sc, sr) = states.split_at_mut(whole);
+    let step = |node: &Node, s: &mut TailState, acc: &mut [f64; 2]| {
+        for c in 0..2 {
+            let y = (input[c] - node.decay * s.u[c]) - s.lost[c];
+            let t = s.u[c] + y;
+            s.lost[c] = (t - s.u[c]) - y;
+            s.u[c] = t;
+            acc[c] += node.gain * t;
+        }
+    };
+    for (n4, s4) in nc.chunks_exact(LANES).zip(sc.chunks_exact_mut(LANES)) {
+        for l in 0..LANES {
+            step(&n4[l], &mut s4[l], &mut acc[l]);
+        }
+    }
+    let mut rest = [0.0; 2];
+    for (node, s) in nr.iter().zip(sr) {
+        step(node, s, &mut rest);
+    }
+    std::array::from_fn(|c| ((acc[0][c] + acc[1][c]) + (acc[2][c] + acc[3][c])) + rest[c])
+}
+
+/// Steps between two flushes of the tail states.
+const FLUSH_EVERY: usize = 16;
+
+/// Sets to zero the tail states below `1e-60` of the largest of their channel, or below
+/// `1e-280`. Once its input stops, a state decays into the subnormal numbers, where
+/// `U − d U` rounds back to `U` and every operation is about ten times slower; no state is
+/// ever that small in relative terms while it matters (its contribution is below `1e-60`
+/// of the largest one's). Between two flushes a state decays by at most `e^(−3·16)`, so
+/// none reaches the subnormal range.
+#[cold]
+fn flush_tail(states: &mut [TailState]) {
+    for c in 0..2 {
+        let largest = states.iter().fold(0.0f64, |m, s| m.max(s.u[c].abs()));
+        let floor = (1e-60 * largest).max(1e-280);
+        for s in states.iter_mut().filter(|s| s.u[c].abs() < floor) {
+            (s.u[c], s.lost[c]) = (0.0, 0.0);
+        }
+    }
+}
+
+/// The state of one exponential of the tail on both channels: `U_j` and the low-order
+/// part its compensated sum has lost.
+#[derive(Debug, Clone, Copy, Default)]
+struct TailState {
+    u: [f64; 2],
+    lost: [f64; 2],
 }
 
 /// `(Σ w·a, Σ w·b)` with four partial sums per channel in a fixed order: deterministic,

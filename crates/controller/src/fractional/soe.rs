@@ -1,0 +1,204 @@
+//! The sum-of-exponentials kernel of `gl-fast`: the first [`HEAD`] Grünwald–Letnikov
+//! weights exact, the tail `k ≥ HEAD` as `w_k ≈ Σ_j c_j r_j^k`.
+//!
+//! # Derivation
+//!
+//! The weights are the coefficients of `(1 − z)^γ = Σ_k w_k z^k`, so
+//! `w_k = (−1)^k C(γ, k) = Γ(k − γ) / (Γ(−γ) Γ(k + 1))`. For `−1 < γ < 1`, `γ ≠ 0` and
+//! `k > γ`, Euler's Beta integral gives
+//! `Γ(k − γ) Γ(1 + γ) / Γ(k + 1) = B(k − γ, 1 + γ) = ∫₀¹ t^(k−γ−1) (1 − t)^γ dt`, and the
+//! reflection formula `Γ(−γ) Γ(1 + γ) = −π / sin(πγ)` turns the ratio into
+//! `w_k = −(sin πγ / π) B(k − γ, 1 + γ)`. With `t = e^(−λ)`:
+//!
+//! ```text
+//! w_k = −(sin πγ / π) ∫₀^∞ e^(−(k−γ)λ) (1 − e^(−λ))^γ dλ.
+//! ```
+//!
+//! The integrand behaves as `λ^γ` at 0 and as `e^(−kλ)` at infinity: its mass spreads over
+//! many decades of `λ`, from `1/k` down. The substitution `λ = φ(x) = exp(x − e^(−x)) / N`
+//! (`N` the horizon in steps), `φ'(x) = φ(x) (1 + e^(−x))`, maps it to an integrand in `x`
+//! that decays double-exponentially as `x → −∞` (like `exp(−(1 + γ) e^(−x))`) and
+//! exponentially as `x → ∞`, smooth in between, where the trapezoidal rule converges
+//! geometrically in `1/Δ`. With nodes `x_j` of spacing `Δ`:
+//!
+//! ```text
+//! w_k ≈ Σ_j c_j r_j^k,   r_j = e^(−λ_j),   c_j = −(sin πγ / π) Δ φ'(x_j) e^(γ λ_j) (1 − e^(−λ_j))^γ,   λ_j = φ(x_j).
+//! ```
+//!
+//! Split the sum at `K = HEAD`: `Σ_{k=0..n} w_k f[n−k] = Σ_{k<K} w_k f[n−k] + T[n]`. The
+//! head uses the exact weights on a ring of the last `K` samples; the tail is
+//!
+//! ```text
+//! T[n] ≈ Σ_j a_j U_j[n],   a_j = c_j r_j^K,   U_j[n] = Σ_{k=K..n} r_j^(k−K) f[n−k] = r_j U_j[n−1] + f[n−K],
+//! ```
+//!
+//! with `U_j[n] = 0` for `n < K`: one recursive state per node and channel, fed by the
+//! sample that leaves the head, so a step costs `O(K + nodes)` whatever `n`.
+//!
+//! # Numerics
+//!
+//! - `λ_j`, `c_j` and `a_j` are computed in logarithms: `λ_j` underflows below `x ≈ −6.5`
+//!   while `c_j ∝ λ_j^(1+γ)` is still far from negligible when `γ` is close to −1.
+//! - The recursion is kept as `U ← U − d_j U + f` with `d_j = 1 − r_j = −expm1(−λ_j)`.
+//!   A stored `r_j` near 1 carries an absolute rounding error of about 1e-16, a relative
+//!   error of `λ_j` of `1e-16/λ_j`, which grows in `r_j^k` to `k · 1e-16` (1e-10 at
+//!   `k = 10⁶`); `d_j` keeps `λ_j`'s full relative precision.
+//! - Nodes with `N λ_j < 1e-18` have `r_j^k = 1` to that precision for every `k ≤ N`:
+//!   their gains are summed into one node with `d = 0`, a running sum. This is where most
+//!   of the mass of `γ` close to −1 lies, and it keeps subnormal `d_j` out of the step.
+//! - Nodes whose gain is below `1e-20 |w_N|` are dropped (`w_N` the smallest tail weight).
+//! - The nodes run from `x = ln(3N)` (`λ ≈ 3`, `r^K = e^(−96)`) down to where the node's
+//!   `c_j` falls below `1e-30` of the largest.
+//!
+//! With `HEAD = 32` and `Δ = SPACING` the tail weights are reproduced to the relative
+//! accuracy stated on [`SoeKernel`] for `HEAD ≤ k ≤ N` (test `soe_tail_weights`).
+
+use std::f64::consts::PI;
+
+/// Number of leading weights kept exact.
+pub const HEAD: usize = 32;
+
+/// Spacing `Δ` of the trapezoidal rule in `x`.
+pub const SPACING: f64 = 0.25;
+
+/// One exponential of the tail: `a r^(k−HEAD)` with `r = 1 − decay`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Node {
+    /// `d = 1 − r`.
+    pub(crate) decay: f64,
+    /// `a = c r^HEAD`.
+    pub(crate) gain: f64,
+}
+
+/// The immutable kernel of the `gl-fast` operator for one `(γ, h, N)`: the exact head
+/// weights, the exponentials of the tail and the scale `h^(−γ)`.
+///
+/// Computing it costs a few microseconds; it is meant to be built once and shared
+/// (`Arc<SoeKernel>`) by every run with the same order, step and horizon. The tail weights
+/// `w_k`, `HEAD ≤ k ≤ N`, are reproduced to better than 1e-12 relative for
+/// `γ ∈ {±0.1, ±0.5, ±0.9}` and `N ≤ 10⁶` (checked by the tests); beyond `N` the
+/// accuracy degrades slowly.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SoeKernel {
+    gamma: f64,
+    h: f64,
+    horizon: usize,
+    scale: f64,
+    /// Head weights in reverse order: `reversed[HEAD − 1 − k] = w_k`.
+    reversed: Vec<f64>,
+    nodes: Vec<Node>,
+}
+
+impl SoeKernel {
+    /// The kernel of order `gamma` at step `h`, accurate over `horizon` samples.
+    ///
+    /// # Panics
+    /// If `gamma` is outside `[−1, 1)`.
+    pub fn new(gamma: f64, h: f64, horizon: usize) -> Self {
+        assert!((-1.0..1.0).contains(&gamma), "gl-fast order {gamma} outside [−1, 1)");
+        let mut reversed = super::gl_weights(gamma, HEAD);
+        reversed.reverse();
+        let nodes = if horizon <= HEAD { Vec::new() } else { tail_nodes(gamma, horizon) };
+        Self { gamma, h, horizon, scale: h.powf(-gamma), reversed, nodes }
+    }
+
+    /// Whether this is the kernel for `(gamma, h, horizon)`.
+    pub fn is_for(&self, gamma: f64, h: f64, horizon: usize) -> bool {
+        self.gamma == gamma && self.h == h && self.horizon == horizon
+    }
+
+    /// The order `γ`.
+    pub fn order(&self) -> f64 {
+        self.gamma
+    }
+
+    /// The horizon `N` in samples over which the tail is accurate.
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+
+    /// Number of exponentials in the tail (recursive states per channel).
+    pub fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// The weight the operator applies to `f[n−k]`: exact for `k < HEAD`, the sum of
+    /// exponentials beyond.
+    pub fn weight(&self, k: usize) -> f64 {
+        if k < HEAD {
+            return self.reversed[HEAD - 1 - k];
+        }
+        let m = (k - HEAD) as f64;
+        self.nodes.iter().map(|n| n.gain * (m * (-n.decay).ln_1p()).exp()).sum()
+    }
+
+    pub(crate) fn scale(&self) -> f64 {
+        self.scale
+    }
+
+    pub(crate) fn reversed_head(&self) -> &[f64] {
+        &self.reversed
+    }
+
+    pub(crate) fn nodes(&self) -> &[Node] {
+        &self.nodes
+    }
+}
+
+/// A candidate node in logarithms: `ln λ`, `λ`, `ln |a|`.
+struct LogNode {
+    ln_lambda: f64,
+    lambda: f64,
+    ln_gain: f64,
+}
+
+fn tail_nodes(gamma: f64, horizon: usize) -> Vec<Node> {
+    if gamma == 0.0 {
+        return Vec::new(); // the identity: every weight beyond w_0 is 0
+    }
+    if gamma == -1.0 {
+        return vec![Node { decay: 0.0, gain: 1.0 }]; // the rectangle rule: every weight is 1
+    }
+    let n = horizon as f64;
+    let sign = -(PI * gamma).sin().signum();
+    let candidates = log_nodes(gamma, n);
+    // Nodes that are constant to 1e-18 over the horizon join one running-sum node.
+    let constant_below = (1e-18 / n).ln();
+    let constant: f64 = candidates.iter().filter(|c| c.ln_lambda < constant_below).map(|c| c.ln_gain.exp()).sum();
+    let mut nodes: Vec<Node> = candidates
+        .iter()
+        .filter(|c| c.ln_lambda >= constant_below)
+        .map(|c| Node { decay: -(-c.lambda).exp_m1(), gain: sign * c.ln_gain.exp() })
+        .collect();
+    if constant > 0.0 {
+        nodes.push(Node { decay: 0.0, gain: sign * constant });
+    }
+    let last = horizon.saturating_sub(HEAD) as f64;
+    let w_last: f64 = nodes.iter().map(|n| n.gain * (last * (-n.decay).ln_1p()).exp()).sum();
+    nodes.retain(|node| node.gain.abs() >= 1e-20 * w_last.abs());
+    nodes
+}
+
+/// The trapezoidal nodes from `x = ln(3N)` down, until `c_j` is negligible.
+fn log_nodes(gamma: f64, n: f64) -> Vec<LogNode> {
+    let ln_prefactor = (SPACING * (PI * gamma).sin().abs() / PI).ln();
+    let (ln_n, head) = (n.ln(), HEAD as f64);
+    let mut out = Vec::new();
+    let mut largest = f64::NEG_INFINITY;
+    let x_top = (3.0 * n).ln();
+    for j in 0.. {
+        let x = x_top - j as f64 * SPACING;
+        let e = (-x).exp();
+        let ln_lambda = x - e - ln_n;
+        let lambda = ln_lambda.exp();
+        // ln(1 − e^(−λ)), exact to 1e-27 through the series below λ = 1e-13.
+        let ln_one_minus = if ln_lambda < -30.0 { ln_lambda - lambda / 2.0 } else { (-(-lambda).exp_m1()).ln() };
+        let ln_c = ln_prefactor + ln_lambda + e.ln_1p() + gamma * lambda + gamma * ln_one_minus;
+        largest = largest.max(ln_c);
+        if x < 0.0 && ln_c < largest - 69.0 {
+            break; // c_j < 1e-30 of the largest, and falling
+        }
+        out.push(LogNode { ln_lambda, lambda, ln_gain: ln_c - head * lambda });
+    }
+    out
+}
