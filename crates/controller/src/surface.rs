@@ -29,11 +29,15 @@ pub struct SurfaceParams {
     pub lambda: [f64; 2],
     /// Evaluation method of the fractional operator. Default `gl-full`.
     pub method: FractionalMethod,
+    /// Memory window `L` of `gl-short` in s, positive: the sum keeps the last
+    /// `round(L/h)` samples (at least one). Ignored by the other methods. Default 1;
+    /// typical 0.1 to 5.
+    pub memory: f64,
 }
 
 impl Default for SurfaceParams {
     fn default() -> Self {
-        Self { alpha: 0.5, epsilon: 0.8, lambda: [5.0, 5.0], method: FractionalMethod::GlFull }
+        Self { alpha: 0.5, epsilon: 0.8, lambda: [5.0, 5.0], method: FractionalMethod::GlFull, memory: 1.0 }
     }
 }
 
@@ -44,6 +48,12 @@ impl SurfaceParams {
         out.check((0.0..1.0).contains(&self.alpha), &p("alpha"), self.alpha, "a fractional order α with 0 ≤ α < 1");
         out.check(positive(self.epsilon), &p("epsilon"), self.epsilon, "a positive power ε");
         out.check_each(&self.lambda, positive, &p("lambda"), "a positive surface gain");
+        out.check(positive(self.memory), &p("memory"), self.memory, "a positive memory window in s");
+    }
+
+    /// The `gl-short` window in samples at step `h`: `round(L/h)`, at least 1.
+    pub fn memory_steps(&self, h: f64) -> usize {
+        ((self.memory / h).round() as usize).max(1)
     }
 
     /// `(α, ε)` as the given surface kind uses them.
@@ -94,6 +104,7 @@ impl Surface {
         match params.method {
             FractionalMethod::GlFull => integral.reset(gamma, h, steps),
             FractionalMethod::GlFast => integral.reset_fast_for(gamma, h, steps),
+            FractionalMethod::GlShort => integral.reset_short(gamma, h, steps, params.memory_steps(h)),
         }
         Self { lambda: params.lambda, epsilon, h, integral, previous: [0.0; 2] }
     }
@@ -161,5 +172,28 @@ mod tests {
         }
         let exact = 2.0 / (std::f64::consts::PI.sqrt() / 2.0);
         assert!((last.s[0] - 2.0 - exact).abs() < 2e-3, "s = {:?}, want {}", last.s, 2.0 + exact);
+    }
+
+    #[test]
+    fn memory_is_a_positive_window_in_seconds() {
+        // (memory in s, accepted, window in samples at h = 1e-3)
+        for (memory, accepted, window) in
+            [(1.0, true, 1000), (0.1, true, 100), (5.0, true, 5000), (1e-5, true, 1), (0.0, false, 1), (-1.0, false, 1)]
+        {
+            let params = SurfaceParams { memory, ..SurfaceParams::default() };
+            let mut out = Violations::default();
+            params.validate("surface", &mut out);
+            assert_eq!(out.0.is_empty(), accepted, "memory {memory}: {:?}", out.0);
+            if !accepted {
+                assert_eq!(
+                    out.0[0].to_string(),
+                    format!("surface.memory = {memory:?}: expected a positive memory window in s")
+                );
+            }
+            assert_eq!(params.memory_steps(1e-3), window, "memory {memory}");
+        }
+        let mut out = Violations::default();
+        SurfaceParams { memory: f64::NAN, ..SurfaceParams::default() }.validate("surface", &mut out);
+        assert_eq!(out.0.len(), 1, "NaN is refused");
     }
 }

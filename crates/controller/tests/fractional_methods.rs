@@ -1,5 +1,6 @@
-//! `gl-fast` against the `gl-full` reference (MODEL.md §6): the weights it applies and
-//! its outputs over 10⁶ steps on a smooth and a chattering signal.
+//! `gl-fast` and `gl-short` against the `gl-full` reference (MODEL.md §6): the weights
+//! the fast operator applies, its outputs over 10⁶ steps on a smooth and a chattering
+//! signal, and the bias of the short memory on a constant.
 
 use std::sync::Arc;
 
@@ -150,7 +151,51 @@ fn gl_fast_reuses_and_rebuilds_its_kernel() {
 }
 
 #[test]
-fn gl_fast_converges_to_the_analytic_derivative_of_a_power() {
+fn gl_short_of_a_constant_misses_exactly_the_tail_of_the_weights() {
+    // For f = 1, full − short = h^(−γ) Σ_{k=M..n} w_k at every n, and short stays at
+    // h^(−γ) Σ_{k<M} w_k once the window is full: a bias that grows with t for γ < 0.
+    // Expected at t = 5 s with L = 1 s: full ≈ t^(−γ)/Γ(1−γ), short ≈ L^(−γ)/Γ(1−γ).
+    let (m, n) = (1_000, 5_001);
+    for (gamma, full_at_5, short_at_5) in [
+        (-0.5, 2.523_133, std::f64::consts::FRAC_2_SQRT_PI), // 2√(5/π), 2/√π
+        (-0.2, 1.502_697, 1.089_124),                        // 5^0.2/Γ(1.2), 1/Γ(1.2)
+        (0.5, 0.252_313, 0.564_190),                         // 1/√(5π), 1/√π
+    ] {
+        let ones = [vec![1.0; n], vec![1.0; n]];
+        let full = run(FractionalIntegral::new(gamma, H, n), &ones)[0].clone();
+        let short = run(FractionalIntegral::short(gamma, H, n, m), &ones)[0].clone();
+        let w = gl_weights(gamma, n);
+        let scale = H.powf(-gamma);
+        let mut tail = 0.0;
+        for i in 0..n {
+            if i >= m {
+                tail += w[i];
+            }
+            let expected = scale * tail;
+            assert!((full[i] - short[i] - expected).abs() <= 1e-12 * full[i].abs(), "γ={gamma}, n={i}");
+            if i < m {
+                assert_eq!(short[i], full[i], "γ={gamma}: identical while the window holds every sample");
+            }
+        }
+        let last = n - 1;
+        assert!((full[last] - full_at_5).abs() < 2e-3, "γ={gamma}: full {}", full[last]);
+        assert!((short[last] - short_at_5).abs() < 2e-3, "γ={gamma}: short {}", short[last]);
+        assert!((full[last] - short[last]).abs() > 0.25 * full[last].abs(), "γ={gamma}: the bias is visible");
+    }
+}
+
+#[test]
+fn gl_short_with_a_window_longer_than_the_run_is_gl_full() {
+    let f = signals(3_000);
+    for gamma in [-0.7, -1.0, 0.3] {
+        let full = run(FractionalIntegral::new(gamma, H, 3_000), &f);
+        let short = run(FractionalIntegral::short(gamma, H, 3_000, 10_000), &f);
+        assert_eq!(full, short, "γ={gamma}");
+    }
+}
+
+#[test]
+fn gl_fast_and_gl_short_converge_to_the_analytic_derivative_of_a_power() {
     // D^γ t = t^(1−γ)/Γ(2−γ) at t = 1, first order in h as for gl-full.
     for (gamma, gamma_2_minus) in [(-0.5, 1.329_340_388_179_137), (0.5, 0.886_226_925_452_758)] {
         for h in [1e-2, 5e-3] {

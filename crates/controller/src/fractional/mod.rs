@@ -11,6 +11,8 @@
 //! (`gl-full`) is the reference every faster method is measured against:
 //!
 //! - `gl-full`: every weight, every sample; `O(n)` per step and `O(n)` memory.
+//! - `gl-short`: the sum truncated to the last `M` samples (the short-memory principle);
+//!   `O(M)` per step, biased by the dropped tail `h^(−γ) Σ_{k≥M} w_k f[n−k]`.
 //! - `gl-fast`: the first [`soe::HEAD`] weights exact and the tail as a sum of
 //!   exponentials, each one recursive state ([`soe`] derives it); `O(1)` per step in `n`,
 //!   equal to `gl-full` to about 1e-12 relative.
@@ -38,17 +40,22 @@ pub enum FractionalMethod {
     /// The exact head and a sum-of-exponentials tail ([`SoeKernel`]): `O(1)` per step in
     /// `n` (about 100 recursive states per channel), within about 1e-12 of `gl-full`.
     GlFast,
+    /// The sum truncated to the last `memory / h` samples: `O(memory / h)` per step,
+    /// biased by the dropped tail of the weights.
+    GlShort,
 }
 
 impl FractionalMethod {
     /// Every method, the reference first.
-    pub const ALL: [FractionalMethod; 2] = [FractionalMethod::GlFull, FractionalMethod::GlFast];
+    pub const ALL: [FractionalMethod; 3] =
+        [FractionalMethod::GlFull, FractionalMethod::GlFast, FractionalMethod::GlShort];
 
     /// The name used in configuration files and tables.
     pub fn name(self) -> &'static str {
         match self {
             FractionalMethod::GlFull => "gl-full",
             FractionalMethod::GlFast => "gl-fast",
+            FractionalMethod::GlShort => "gl-short",
         }
     }
 }
@@ -86,6 +93,7 @@ enum Mode {
     #[default]
     Full,
     Running,
+    Short,
     Fast,
 }
 
@@ -95,6 +103,7 @@ enum Mode {
 /// operator's value at the current step. `γ = −1` uses a running sum (the GL weights are
 /// all 1 there); any other order is evaluated by the method the operator was last reset
 /// for: [`reset`](Self::reset) keeps the full history (`gl-full`),
+/// [`reset_short`](Self::reset_short) a window of the last samples (`gl-short`),
 /// [`reset_fast`](Self::reset_fast) a short exact head and one recursive state per
 /// exponential of a [`SoeKernel`] (`gl-fast`). Every reset reuses the allocations.
 #[derive(Debug, Clone, Default)]
@@ -103,10 +112,10 @@ pub struct FractionalIntegral {
     scale: f64,
     mode: Mode,
     sum: [f64; 2],
-    /// Weights in reverse order: `reversed[len − 1 − k] = w_k` (`gl-full`).
+    /// Weights in reverse order: `reversed[len − 1 − k] = w_k` (`gl-full`, `gl-short`).
     reversed: Vec<f64>,
     history: [Vec<f64>; 2],
-    /// `gl-fast`: the last samples, for the exact head.
+    /// The last samples (`gl-short`: the window; `gl-fast`: the exact head).
     ring: Ring,
     kernel: Option<Arc<SoeKernel>>,
     /// `gl-fast`: the state `U_j` of each exponential, for both channels.
@@ -131,6 +140,13 @@ impl FractionalIntegral {
         op
     }
 
+    /// A `gl-short` operator keeping the last `window` samples.
+    pub fn short(gamma: f64, h: f64, capacity: usize, window: usize) -> Self {
+        let mut op = Self::default();
+        op.reset_short(gamma, h, capacity, window);
+        op
+    }
+
     /// Restarts the operator as `gl-full`, reusing the allocations.
     pub fn reset(&mut self, gamma: f64, h: f64, capacity: usize) {
         let running = self.start(gamma, h);
@@ -147,6 +163,23 @@ impl FractionalIntegral {
         for channel in &mut self.history {
             channel.reserve(capacity);
         }
+    }
+
+    /// Restarts the operator as `gl-short`: the sum over the last `window` samples
+    /// (`k < window`), at most `capacity` of them, reusing the allocations.
+    ///
+    /// # Panics
+    /// If `window` is 0.
+    pub fn reset_short(&mut self, gamma: f64, h: f64, capacity: usize, window: usize) {
+        assert!(window > 0, "gl-short needs a window of at least one sample");
+        if self.start(gamma, h) {
+            return;
+        }
+        self.mode = Mode::Short;
+        let len = window.min(capacity.max(1));
+        fill_weights(gamma, len, &mut self.reversed);
+        self.reversed.reverse();
+        self.ring.reset(len);
     }
 
     /// Restarts the operator as `gl-fast` with `kernel`, reusing the allocations.
@@ -196,13 +229,14 @@ impl FractionalIntegral {
     ///
     /// # Panics
     /// For `gl-full`, if more samples are pushed than the capacity given at the reset.
-    /// `gl-fast` takes any number of samples (`gl-fast` is accurate to the
+    /// `gl-short` and `gl-fast` take any number of samples (`gl-fast` is accurate to the
     /// kernel's horizon).
     #[inline]
     pub fn push(&mut self, f: [f64; 2]) -> [f64; 2] {
         match self.mode {
             Mode::Running => self.push_running(f),
             Mode::Full => self.push_full(f),
+            Mode::Short => self.push_short(f),
             Mode::Fast => self.push_fast(f),
         }
     }
@@ -222,6 +256,14 @@ impl FractionalIntegral {
         assert!(len <= self.reversed.len(), "fractional history capacity {} exceeded", self.reversed.len());
         let weights = &self.reversed[self.reversed.len() - len..];
         let (a, b) = dot2(weights, &self.history[0], &self.history[1]);
+        [self.scale * a, self.scale * b]
+    }
+
+    #[inline]
+    fn push_short(&mut self, f: [f64; 2]) -> [f64; 2] {
+        self.ring.push(f);
+        let (a, b) = self.ring.window();
+        let (a, b) = dot2(&self.reversed[self.reversed.len() - a.len()..], a, b);
         [self.scale * a, self.scale * b]
     }
 
