@@ -1,5 +1,6 @@
 //! The control step allocates nothing: a run of 4,000 steps makes exactly as many heap
-//! allocations as a run of 1,000 (all of them at construction), for every preset.
+//! allocations as a run of 1,000 (all of them at construction), for every preset and
+//! every fractional method.
 
 // A counting global allocator needs `unsafe impl GlobalAlloc`; it only forwards to `System`.
 #![allow(unsafe_code)]
@@ -7,7 +8,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use wmr_controller::{ControllerBuffers, ControllerParams, Preset, SmcController};
+use wmr_controller::{ControllerBuffers, ControllerParams, FractionalMethod, Preset, SmcController};
 use wmr_model::{Experiment, NoProbe, SolverParams, Trajectory, simulate};
 
 /// Counts the allocations of each thread (the test harness allocates on its own threads).
@@ -42,7 +43,12 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn allocations_of_a_run(preset: Preset, duration: f64, buffers: ControllerBuffers) -> (usize, ControllerBuffers) {
+fn allocations_of_a_run(
+    preset: Preset,
+    method: FractionalMethod,
+    duration: f64,
+    buffers: ControllerBuffers,
+) -> (usize, ControllerBuffers) {
     let experiment = Experiment {
         plant: Default::default(),
         initial: Default::default(),
@@ -51,7 +57,8 @@ fn allocations_of_a_run(preset: Preset, duration: f64, buffers: ControllerBuffer
         fault: Default::default(),
         solver: SolverParams { duration, ..Default::default() },
     };
-    let params = ControllerParams::default();
+    let mut params = ControllerParams::default();
+    params.surface.method = method;
     let before = allocations();
     let mut law = SmcController::new(preset, &params, &experiment, buffers);
     let outcome = simulate(&experiment, &mut law, &mut NoProbe);
@@ -63,11 +70,28 @@ fn allocations_of_a_run(preset: Preset, duration: f64, buffers: ControllerBuffer
 #[test]
 fn steps_allocate_nothing_and_buffers_are_reused() {
     for preset in Preset::ALL {
-        let (short, buffers) = allocations_of_a_run(preset, 1.0, ControllerBuffers::default());
-        let (long, buffers) = allocations_of_a_run(preset, 4.0, buffers);
-        let (reused, _) = allocations_of_a_run(preset, 4.0, buffers);
+        let gl_full = FractionalMethod::GlFull;
+        let (short, buffers) = allocations_of_a_run(preset, gl_full, 1.0, ControllerBuffers::default());
+        let (long, buffers) = allocations_of_a_run(preset, gl_full, 4.0, buffers);
+        let (reused, _) = allocations_of_a_run(preset, gl_full, 4.0, buffers);
         assert_eq!(long, short, "{preset:?}: {short} allocations for 1,000 steps, {long} for 4,000");
         assert!(short <= 6, "{preset:?}: {short} allocations at construction");
         assert_eq!(reused, 0, "{preset:?}: a second run of the same length reuses the buffers");
+    }
+}
+
+#[test]
+fn gl_fast_and_gl_short_steps_allocate_nothing_and_reuse_their_buffers() {
+    // Their storage does not grow with the run, so both lengths start from fresh buffers;
+    // the gl-fast kernel of the same (γ, h, N) is reused by the next run.
+    for method in [FractionalMethod::GlFast, FractionalMethod::GlShort] {
+        for preset in Preset::ALL {
+            let (short, _) = allocations_of_a_run(preset, method, 1.0, ControllerBuffers::default());
+            let (long, buffers) = allocations_of_a_run(preset, method, 4.0, ControllerBuffers::default());
+            let (reused, _) = allocations_of_a_run(preset, method, 4.0, buffers);
+            assert_eq!(long, short, "{method:?} {preset:?}: {short} allocations for 1,000 steps, {long} for 4,000");
+            assert!(short <= 6, "{method:?} {preset:?}: {short} allocations at construction");
+            assert_eq!(reused, 0, "{method:?} {preset:?}: a second run of the same length reuses the buffers");
+        }
     }
 }

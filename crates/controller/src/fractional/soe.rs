@@ -145,7 +145,7 @@ impl SoeKernel {
     }
 }
 
-/// A candidate node in logarithms: `ln λ`, `λ`, `ln |a|`.
+/// A trapezoidal node in logarithms: `ln λ`, `λ`, `ln |a|`.
 struct LogNode {
     ln_lambda: f64,
     lambda: f64,
@@ -161,15 +161,18 @@ fn tail_nodes(gamma: f64, horizon: usize) -> Vec<Node> {
     }
     let n = horizon as f64;
     let sign = -(PI * gamma).sin().signum();
-    let candidates = log_nodes(gamma, n);
     // Nodes that are constant to 1e-18 over the horizon join one running-sum node.
     let constant_below = (1e-18 / n).ln();
-    let constant: f64 = candidates.iter().filter(|c| c.ln_lambda < constant_below).map(|c| c.ln_gain.exp()).sum();
-    let mut nodes: Vec<Node> = candidates
-        .iter()
-        .filter(|c| c.ln_lambda >= constant_below)
-        .map(|c| Node { decay: -(-c.lambda).exp_m1(), gain: sign * c.ln_gain.exp() })
-        .collect();
+    let decaying = log_nodes(gamma, n).filter(|c| c.ln_lambda >= constant_below).count();
+    let mut nodes = Vec::with_capacity(decaying + 1);
+    let mut constant = 0.0;
+    for c in log_nodes(gamma, n) {
+        if c.ln_lambda < constant_below {
+            constant += c.ln_gain.exp();
+        } else {
+            nodes.push(Node { decay: -(-c.lambda).exp_m1(), gain: sign * c.ln_gain.exp() });
+        }
+    }
     if constant > 0.0 {
         nodes.push(Node { decay: 0.0, gain: sign * constant });
     }
@@ -180,13 +183,12 @@ fn tail_nodes(gamma: f64, horizon: usize) -> Vec<Node> {
 }
 
 /// The trapezoidal nodes from `x = ln(3N)` down, until `c_j` is negligible.
-fn log_nodes(gamma: f64, n: f64) -> Vec<LogNode> {
+fn log_nodes(gamma: f64, n: f64) -> impl Iterator<Item = LogNode> {
     let ln_prefactor = (SPACING * (PI * gamma).sin().abs() / PI).ln();
     let (ln_n, head) = (n.ln(), HEAD as f64);
-    let mut out = Vec::new();
-    let mut largest = f64::NEG_INFINITY;
     let x_top = (3.0 * n).ln();
-    for j in 0.. {
+    let mut largest = f64::NEG_INFINITY;
+    (0..).map_while(move |j| {
         let x = x_top - j as f64 * SPACING;
         let e = (-x).exp();
         let ln_lambda = x - e - ln_n;
@@ -195,10 +197,7 @@ fn log_nodes(gamma: f64, n: f64) -> Vec<LogNode> {
         let ln_one_minus = if ln_lambda < -30.0 { ln_lambda - lambda / 2.0 } else { (-(-lambda).exp_m1()).ln() };
         let ln_c = ln_prefactor + ln_lambda + e.ln_1p() + gamma * lambda + gamma * ln_one_minus;
         largest = largest.max(ln_c);
-        if x < 0.0 && ln_c < largest - 69.0 {
-            break; // c_j < 1e-30 of the largest, and falling
-        }
-        out.push(LogNode { ln_lambda, lambda, ln_gain: ln_c - head * lambda });
-    }
-    out
+        // Stop once c_j is below 1e-30 of the largest, and falling.
+        (x >= 0.0 || ln_c >= largest - 69.0).then_some(LogNode { ln_lambda, lambda, ln_gain: ln_c - head * lambda })
+    })
 }
