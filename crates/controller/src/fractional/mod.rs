@@ -269,6 +269,17 @@ impl FractionalIntegral {
 
     #[inline]
     fn push_fast(&mut self, f: [f64; 2]) -> [f64; 2] {
+        let tail = self.advance_fast(f);
+        let Some(kernel) = &self.kernel else { unreachable!("gl-fast without a kernel") };
+        let (a, b) = self.ring.window();
+        let head = kernel.reversed_head();
+        let (a, b) = dot2(&head[head.len() - a.len()..], a, b);
+        [self.scale * (a + tail[0]), self.scale * (b + tail[1])]
+    }
+
+    /// Moves `f` into the head and the sample leaving it into the tail; returns the tail.
+    #[inline]
+    fn advance_fast(&mut self, f: [f64; 2]) -> [f64; 2] {
         let Some(kernel) = &self.kernel else { unreachable!("gl-fast without a kernel") };
         let leaving = self.ring.push(f);
         let tail = advance_tail(kernel.nodes(), &mut self.tail, leaving);
@@ -277,10 +288,31 @@ impl FractionalIntegral {
             self.unflushed = 0;
             flush_tail(&mut self.tail);
         }
-        let (a, b) = self.ring.window();
-        let head = kernel.reversed_head();
-        let (a, b) = dot2(&head[head.len() - a.len()..], a, b);
-        [self.scale * (a + tail[0]), self.scale * (b + tail[1])]
+        tail
+    }
+
+    /// Appends `f[n]` like [`push`](Self::push) without evaluating the operator: `O(1)`
+    /// for `gl-full` and `gl-short`, the tail update for `gl-fast`. A later `push`
+    /// returns what it would have returned had every sample been pushed; this pre-loads
+    /// a long history cheaply.
+    ///
+    /// # Panics
+    /// As [`push`](Self::push).
+    pub fn feed(&mut self, f: [f64; 2]) {
+        match self.mode {
+            Mode::Running => self.sum = [self.sum[0] + f[0], self.sum[1] + f[1]],
+            Mode::Full => {
+                assert!(self.history[0].len() < self.reversed.len(), "fractional history capacity exceeded");
+                self.history[0].push(f[0]);
+                self.history[1].push(f[1]);
+            }
+            Mode::Short => {
+                self.ring.push(f);
+            }
+            Mode::Fast => {
+                self.advance_fast(f);
+            }
+        }
     }
 }
 

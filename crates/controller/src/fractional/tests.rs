@@ -117,3 +117,24 @@ fn reset_reuses_the_operator() {
     assert_eq!(op.push([1.0, 2.0]), fresh);
     assert_eq!(op.order(), -0.5);
 }
+
+#[test]
+fn feeding_a_history_then_pushing_is_pushing_it_all() {
+    let h = 0.01;
+    let f: Vec<f64> = (0..400).map(|i| (i as f64 * h * 5.0).sin()).collect();
+    let make = |method: usize| match method {
+        0 => FractionalIntegral::new(-0.6, h, f.len()),
+        1 => FractionalIntegral::short(-0.6, h, f.len(), 50),
+        2 => FractionalIntegral::fast(Arc::new(SoeKernel::new(-0.6, h, f.len()))),
+        _ => FractionalIntegral::new(-1.0, h, f.len()),
+    };
+    for method in 0..4 {
+        let (mut pushed, mut fed) = (make(method), make(method));
+        for &x in &f[..f.len() - 1] {
+            pushed.push([x, 2.0 * x]);
+            fed.feed([x, 2.0 * x]);
+        }
+        let last = f[f.len() - 1];
+        assert_eq!(fed.push([last, 0.0]), pushed.push([last, 0.0]), "method {method}");
+    }
+}
