@@ -23,6 +23,9 @@
 //! perturbation as much as the method) moves the chattering sequence. α 0.9, ε 1 diverges
 //! for both methods at t = 0.016 s.
 
+use std::sync::Arc;
+
+use wmr_controller::fractional::{FractionalIntegral, SoeKernel};
 use wmr_controller::{ControllerParams, FractionalMethod, Preset, SmcController, SurfaceKind};
 use wmr_model::{Experiment, METRICS, Metrics, Outcome, SolverParams, Termination, Trajectory, simulate};
 
@@ -126,6 +129,75 @@ fn fractional_cases_off_the_default_give_the_metrics_of_gl_full() {
             if epsilon == 1.0 {
                 assert!(limited.is_empty(), "α = {alpha}, ε = 1: {limited:?} beyond 1e-8");
             }
+        }
+    }
+}
+
+/// Keeps `g(e)`, the input of the surface's fractional operator, at every step.
+struct SurfaceInput {
+    epsilon: f64,
+    g: [Vec<f64>; 2],
+}
+
+impl wmr_model::Probe for SurfaceInput {
+    fn record(&mut self, s: &wmr_model::StepSample) {
+        let e: [f64; 2] = std::array::from_fn(|i| s.command.velocity_command[i] - s.measurement.velocity[i]);
+        let g = wmr_controller::surface::power_error(e, self.epsilon);
+        self.g[0].push(g[0]);
+        self.g[1].push(g[1]);
+    }
+}
+
+#[test]
+fn on_the_closed_loop_signal_gl_short_is_biased_and_gl_fast_is_not() {
+    // g(e) of the default FOSMC+STA run on the circle (30 s), recorded under gl-full, fed
+    // open loop to each method: the largest error of the surface integral D^(α−1) g over
+    // the run, relative to its largest value, per channel; then each method in the loop,
+    // compared by ise_x_post. Expected values as measured (the short memory forgets the
+    // start-up transient, whose fractional integral decays only as t^(−1/2)).
+    let exp = experiment(Trajectory::Circle);
+    let params = ControllerParams::default();
+    let mut law = SmcController::new(Preset::FosmcSta, &params, &exp, Default::default());
+    let mut input = SurfaceInput { epsilon: params.surface.epsilon, g: Default::default() };
+    simulate(&exp, &mut law, &mut input);
+    let n = input.g[0].len();
+    let (gamma, h) = (params.surface.alpha - 1.0, exp.solver.step);
+    let apply = |mut op: FractionalIntegral| -> Vec<[f64; 2]> {
+        (0..n).map(|i| op.push([input.g[0][i], input.g[1][i]])).collect()
+    };
+    let full = apply(FractionalIntegral::new(gamma, h, n));
+    let largest: [f64; 2] = std::array::from_fn(|c| full.iter().fold(0.0f64, |m, v| m.max(v[c].abs())));
+    let reference = run(Preset::FosmcSta, &params, &exp).metrics.ise_x_post.unwrap();
+    // (method, memory in s, integral error per channel, ise_x_post relative difference)
+    let cases = [
+        (FractionalMethod::GlFast, 1.0, [0.0, 0.0], 0.0),
+        (FractionalMethod::GlShort, 0.1, [0.523, 0.523], 0.390),
+        (FractionalMethod::GlShort, 1.0, [0.221, 0.230], 3.72e-4),
+        (FractionalMethod::GlShort, 5.0, [0.103, 0.109], 6.60e-3),
+    ];
+    for (method, memory, integral_error, ise_difference) in cases {
+        let mut p = params;
+        (p.surface.method, p.surface.memory) = (method, memory);
+        let op = match method {
+            FractionalMethod::GlFast => FractionalIntegral::fast(Arc::new(SoeKernel::new(gamma, h, n))),
+            _ => FractionalIntegral::short(gamma, h, n, p.surface.memory_steps(h)),
+        };
+        let got = apply(op);
+        let ise = run(Preset::FosmcSta, &p, &exp).metrics.ise_x_post.unwrap();
+        let ise_rel = (ise - reference).abs() / reference;
+        for c in 0..2 {
+            let err = got.iter().zip(&full).fold(0.0f64, |m, (a, b)| m.max((a[c] - b[c]).abs())) / largest[c];
+            println!("{} {memory} s, channel {c}: integral error {err:.2e}, ise_x_post {ise_rel:.2e}", method.name());
+            if method == FractionalMethod::GlFast {
+                assert!(err <= 1e-13, "gl-fast: {err:e}");
+            } else {
+                assert!((err / integral_error[c] - 1.0).abs() < 0.02, "{memory} s, channel {c}: {err}");
+            }
+        }
+        if method == FractionalMethod::GlFast {
+            assert!(ise_rel <= 1e-10, "gl-fast: ise_x_post differs by {ise_rel:e}");
+        } else {
+            assert!((ise_rel / ise_difference - 1.0).abs() < 0.02, "{memory} s: ise_x_post differs by {ise_rel:e}");
         }
     }
 }
