@@ -34,7 +34,7 @@ pub mod reaching;
 mod smc;
 pub mod surface;
 
-pub use fractional::FractionalMethod;
+pub use fractional::{FractionalIntegral, FractionalMethod, SoeKernel};
 pub use kinematic::KinematicGains;
 pub use observer::ObserverParams;
 pub use preset::Preset;

@@ -39,10 +39,16 @@
 //!
 //! - `λ_j`, `c_j` and `a_j` are computed in logarithms: `λ_j` underflows below `x ≈ −6.5`
 //!   while `c_j ∝ λ_j^(1+γ)` is still far from negligible when `γ` is close to −1.
-//! - The recursion is kept as `U ← U − d_j U + f` with `d_j = 1 − r_j = −expm1(−λ_j)`.
+//! - The recursion is kept as `U ← U + (f − d_j U)` with `d_j = 1 − r_j = −expm1(−λ_j)`.
 //!   A stored `r_j` near 1 carries an absolute rounding error of about 1e-16, a relative
 //!   error of `λ_j` of `1e-16/λ_j`, which grows in `r_j^k` to `k · 1e-16` (1e-10 at
-//!   `k = 10⁶`); `d_j` keeps `λ_j`'s full relative precision.
+//!   `k = 10⁶`); `d_j` keeps `λ_j`'s full relative precision. The addition is compensated
+//!   (Kahan), because a decrement `d_j U` of a few units in the last place of `U` would
+//!   be rounded the same way at every step: the same `k · 1e-16` drift (3e-12 at 10⁶
+//!   steps for `γ = −0.9` without it).
+//! - States that have decayed below 1e-60 of their channel's largest are set to zero
+//!   every 16 steps, so that no subnormal number (ten times slower, and stuck: `U − d U`
+//!   rounds back to `U` there) enters the step once an input stops.
 //! - Nodes with `N λ_j < 1e-18` have `r_j^k = 1` to that precision for every `k ≤ N`:
 //!   their gains are summed into one node with `d = 0`, a running sum. This is where most
 //!   of the mass of `γ` close to −1 lies, and it keeps subnormal `d_j` out of the step.
@@ -50,8 +56,11 @@
 //! - The nodes run from `x = ln(3N)` (`λ ≈ 3`, `r^K = e^(−96)`) down to where the node's
 //!   `c_j` falls below `1e-30` of the largest.
 //!
-//! With `HEAD = 32` and `Δ = SPACING` the tail weights are reproduced to the relative
-//! accuracy stated on [`SoeKernel`] for `HEAD ≤ k ≤ N` (test `soe_tail_weights`).
+//! With `HEAD = 32` and `Δ = 0.25` (44 exponentials at `N = 10³`, 58 at `3·10⁴`, 72 at
+//! `10⁶`) the weights the operator applies (its impulse response) match the exact
+//! recursion to 1.4e-13 relative for every `HEAD ≤ k ≤ N ≤ 10⁶` and
+//! `γ ∈ {−0.99, ±0.9, ±0.5, ±0.1}`, the level of the recursion's own rounding; `Δ = 0.3`
+//! gives 5e-12, `Δ = 0.35` 4e-10 (test `soe_tail_weights_match_the_recursion`).
 
 use std::f64::consts::PI;
 
@@ -73,11 +82,11 @@ pub(crate) struct Node {
 /// The immutable kernel of the `gl-fast` operator for one `(γ, h, N)`: the exact head
 /// weights, the exponentials of the tail and the scale `h^(−γ)`.
 ///
-/// Computing it costs a few microseconds; it is meant to be built once and shared
-/// (`Arc<SoeKernel>`) by every run with the same order, step and horizon. The tail weights
-/// `w_k`, `HEAD ≤ k ≤ N`, are reproduced to better than 1e-12 relative for
-/// `γ ∈ {±0.1, ±0.5, ±0.9}` and `N ≤ 10⁶` (checked by the tests); beyond `N` the
-/// accuracy degrades slowly.
+/// Computing it costs about 6 µs at `N = 3·10⁴`; it is meant to be built once and shared
+/// (`Arc<SoeKernel>`) by every run with the same order, step and horizon. The tail
+/// weights `w_k`, `HEAD ≤ k ≤ N`, are reproduced to better than 1e-12 relative for
+/// `γ ∈ {±0.1, ±0.5, ±0.9}` and `N ≤ 10⁶` (checked by the tests; 1.4e-13 measured);
+/// beyond `N` the accuracy degrades slowly.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SoeKernel {
     gamma: f64,
