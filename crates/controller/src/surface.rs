@@ -27,7 +27,8 @@ pub struct SurfaceParams {
     pub epsilon: f64,
     /// Surface gain `λ = [λ_v, λ_ω]`, 1/s. Default `[5, 5]`.
     pub lambda: [f64; 2],
-    /// Evaluation method of the fractional operator. Default `gl-full`.
+    /// Evaluation method of the fractional operator: `gl-full` (the reference), `gl-fast`
+    /// or `gl-short` ([`FractionalMethod`]). Default `gl-full`.
     pub method: FractionalMethod,
     /// Memory window `L` of `gl-short` in s, positive: the sum keeps the last
     /// `round(L/h)` samples (at least one). Ignored by the other methods. Default 1;
