@@ -50,8 +50,9 @@
 //!   every 16 steps, so that no subnormal number (ten times slower, and stuck: `U − d U`
 //!   rounds back to `U` there) enters the step once an input stops.
 //! - Nodes with `N λ_j < 1e-18` have `r_j^k = 1` to that precision for every `k ≤ N`:
-//!   their gains are summed into one node with `d = 0`, a running sum. This is where most
-//!   of the mass of `γ` close to −1 lies, and it keeps subnormal `d_j` out of the step.
+//!   their gains are summed into one node with `d = 0`, a running sum. This is where a
+//!   large part of the weight lies for `γ` close to −1 (`c_j ∝ λ_j^(1+γ)` decays slowly),
+//!   and it keeps subnormal `d_j` out of the step.
 //! - Nodes whose gain is below `1e-20 |w_N|` are dropped (`w_N` the smallest tail weight).
 //! - The nodes run from `x = ln(3N)` (`λ ≈ 3`, `r^K = e^(−96)`) down to where the node's
 //!   `c_j` falls below `1e-30` of the largest.
@@ -99,7 +100,8 @@ pub struct SoeKernel {
 }
 
 impl SoeKernel {
-    /// The kernel of order `gamma` at step `h`, accurate over `horizon` samples.
+    /// The kernel of order `gamma` at step `h`, accurate over `horizon` samples. A horizon
+    /// of at most [`HEAD`] samples needs no tail: the kernel is then the exact weights.
     ///
     /// # Panics
     /// If `gamma` is outside `[−1, 1)`.
