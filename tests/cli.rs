@@ -29,10 +29,12 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
-fn golden(case: &str) -> Value {
+/// A case of the golden file and the file's relative tolerance.
+fn golden(case: &str) -> (Value, f64) {
     let text =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/golden/paper_cases.json")).unwrap();
-    serde_json::from_str::<Value>(&text).unwrap()[case].clone()
+    let file = serde_json::from_str::<Value>(&text).unwrap();
+    (file["cases"][case].clone(), file["rtol"].as_f64().unwrap())
 }
 
 fn rows(path: &Path) -> i64 {
@@ -47,10 +49,10 @@ fn run_json_prints_the_default_paper_case() {
     assert_eq!(json["status"], "ok");
     assert_eq!(json["preset"], "fosmc-sta");
     assert_eq!(json["end_time"], 30.0);
-    let want = golden("circle/fosmc-sta");
+    let (want, rtol) = golden("circle/fosmc-sta");
     for m in METRICS {
-        let (got, expected) = (&json[m.name], &want[m.name]);
-        assert_eq!(got.as_f64(), expected.as_f64(), "{}", m.name);
+        let (got, expected) = (json[m.name].as_f64().unwrap(), want[m.name].as_f64().unwrap());
+        assert!((got - expected).abs() <= rtol * expected.abs(), "{}: {got} vs golden {expected}", m.name);
     }
 }
 
@@ -131,7 +133,7 @@ fn run_config_file_and_bad_input() {
         ),
         (
             vec!["run", "--set", "surface.gain=2"],
-            "unknown key `surface.gain` (expected one of: alpha, epsilon, lambda, method)",
+            "unknown key `surface.gain` (expected one of: alpha, epsilon, lambda, method, memory)",
         ),
         (
             vec!["run", "--trajectory", "square"],
@@ -322,7 +324,7 @@ fn params_lists_every_path_with_default_unit_and_meaning() {
     let out = wmr(&["params"]);
     assert!(out.status.success());
     let text = stdout(&out);
-    assert_eq!(text.lines().count(), 1 + 38);
+    assert_eq!(text.lines().count(), 1 + 39);
     let alpha = text.lines().find(|l| l.starts_with("surface.alpha ")).unwrap();
     assert!(alpha.contains(" 0.5 ") && alpha.contains("fractional order α"), "{alpha}");
     let onset = text.lines().find(|l| l.starts_with("fault.onset ")).unwrap();

@@ -47,7 +47,7 @@ wmr_model::by_name!(SurfaceKind);
 
 impl Named for FractionalMethod {
     fn variants() -> Vec<Self> {
-        vec![FractionalMethod::GlFull]
+        FractionalMethod::ALL.to_vec()
     }
     fn name(self) -> Cow<'static, str> {
         Cow::Borrowed(self.name())
@@ -64,13 +64,18 @@ pub struct SurfaceParams {
     pub epsilon: f64,
     /// Surface gain `λ = [λ_v, λ_ω]`, 1/s. Default `[5, 5]`.
     pub lambda: [f64; 2],
-    /// Evaluation method of the fractional operator. Default `gl-full`.
+    /// Evaluation method of the fractional operator: `gl-full` (the reference), `gl-fast`
+    /// or `gl-short` ([`FractionalMethod`]). Default `gl-fast`.
     pub method: FractionalMethod,
+    /// Memory window `L` of `gl-short` in s, positive: the sum keeps the last
+    /// `round(L/h)` samples (at least one). Ignored by the other methods. Default 1;
+    /// typical 0.1 to 5.
+    pub memory: f64,
 }
 
 impl Default for SurfaceParams {
     fn default() -> Self {
-        Self { alpha: 0.5, epsilon: 0.8, lambda: [5.0, 5.0], method: FractionalMethod::GlFull }
+        Self { alpha: 0.5, epsilon: 0.8, lambda: [5.0, 5.0], method: FractionalMethod::GlFast, memory: 1.0 }
     }
 }
 
@@ -98,8 +103,20 @@ impl Parameters for SurfaceParams {
             (positive, "a positive surface gain"),
             |s| Slot::Vector(&mut s.lambda),
         ),
-        Field::other("method", "evaluation method of the fractional operator", |s| Slot::Choice(&mut s.method)),
+        Field::other("method", "fractional operator: gl-full (reference), gl-fast, gl-short", |s| {
+            Slot::Choice(&mut s.method)
+        }),
+        Field::number("memory", "s", "memory window L of gl-short", (positive, "a positive memory window in s"), |s| {
+            Slot::Real(&mut s.memory)
+        }),
     ];
+}
+
+impl SurfaceParams {
+    /// The `gl-short` window in samples at step `h`: `round(L/h)`, at least 1.
+    pub fn memory_steps(&self, h: f64) -> usize {
+        ((self.memory / h).round() as usize).max(1)
+    }
 }
 
 impl SurfaceParams {
@@ -147,8 +164,11 @@ impl Surface {
         mut integral: FractionalIntegral,
     ) -> Self {
         let (alpha, epsilon) = params.effective_order(kind);
+        let gamma = alpha - 1.0;
         match params.method {
-            FractionalMethod::GlFull => integral.reset(alpha - 1.0, h, steps),
+            FractionalMethod::GlFull => integral.reset(gamma, h, steps),
+            FractionalMethod::GlFast => integral.reset_fast_for(gamma, h, steps),
+            FractionalMethod::GlShort => integral.reset_short(gamma, h, steps, params.memory_steps(h)),
         }
         Self { lambda: params.lambda, epsilon, h, integral, previous: [0.0; 2] }
     }
@@ -178,6 +198,7 @@ impl Surface {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use wmr_model::Violations;
 
     #[test]
     fn integral_surface_is_error_plus_lambda_times_the_integral() {
@@ -216,5 +237,28 @@ mod tests {
         }
         let exact = 2.0 / (std::f64::consts::PI.sqrt() / 2.0);
         assert!((last.s[0] - 2.0 - exact).abs() < 2e-3, "s = {:?}, want {}", last.s, 2.0 + exact);
+    }
+
+    #[test]
+    fn memory_is_a_positive_window_in_seconds() {
+        // (memory in s, accepted, window in samples at h = 1e-3)
+        for (memory, accepted, window) in
+            [(1.0, true, 1000), (0.1, true, 100), (5.0, true, 5000), (1e-5, true, 1), (0.0, false, 1), (-1.0, false, 1)]
+        {
+            let mut params = SurfaceParams { memory, ..SurfaceParams::default() };
+            let mut out = Violations::default();
+            params.check_ranges("surface", &mut out);
+            assert_eq!(out.0.is_empty(), accepted, "memory {memory}: {:?}", out.0);
+            if !accepted {
+                assert_eq!(
+                    out.0[0].to_string(),
+                    format!("surface.memory = {memory:?}: expected a positive memory window in s")
+                );
+            }
+            assert_eq!(params.memory_steps(1e-3), window, "memory {memory}");
+        }
+        let mut out = Violations::default();
+        SurfaceParams { memory: f64::NAN, ..SurfaceParams::default() }.check_ranges("surface", &mut out);
+        assert_eq!(out.0.len(), 1, "NaN is refused");
     }
 }

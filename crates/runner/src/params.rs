@@ -380,7 +380,7 @@ mod tests {
     #[test]
     fn the_table_lists_every_parameter_once_in_declaration_order() {
         let paths: Vec<&str> = parameters().iter().map(|p| p.path.as_str()).collect();
-        assert_eq!(paths.len(), 38, "{paths:?}");
+        assert_eq!(paths.len(), 39, "{paths:?}");
         assert_eq!(&paths[..3], ["preset", "trajectory", "plant.mass"]);
         assert_eq!(paths.last(), Some(&"solver.recovery_band"));
         let unique: std::collections::HashSet<_> = paths.iter().collect();
@@ -427,7 +427,7 @@ mod tests {
             assert_eq!(set(path, text).unwrap_err(), message, "{path} = {text}");
         }
         for (path, message) in [
-            ("surface.alfa", "unknown key `surface.alfa` (expected one of: alpha, epsilon, lambda, method)"),
+            ("surface.alfa", "unknown key `surface.alfa` (expected one of: alpha, epsilon, lambda, method, memory)"),
             ("reaching.k1[2]", "bad key `reaching.k1[2]`: index 2 is out of range for a vector of 2"),
             ("surface.alpha[0]", "bad key `surface.alpha[0]`: only vectors take an index"),
             ("surface..alpha", "bad key `surface..alpha`: keys are separated by single dots"),

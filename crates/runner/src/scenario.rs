@@ -303,7 +303,7 @@ mod tests {
         );
         check(
             &[("surface.alfa", "0.5")],
-            "unknown key `surface.alfa` (expected one of: alpha, epsilon, lambda, method)",
+            "unknown key `surface.alfa` (expected one of: alpha, epsilon, lambda, method, memory)",
         );
         check(
             &[("reaching.k1", "[1, 2, 3]")],
