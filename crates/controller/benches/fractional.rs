@@ -8,7 +8,7 @@ use std::sync::Arc;
 use divan::Bencher;
 use wmr_controller::fractional::{FractionalIntegral, SoeKernel};
 use wmr_controller::{ControllerParams, FractionalMethod, Preset, SmcController};
-use wmr_model::{Experiment, NoProbe, Trajectory, simulate};
+use wmr_model::{Experiment, Trajectory, simulate};
 
 fn main() {
     divan::main();
