@@ -204,7 +204,13 @@ fn arrow_cast_dictionary_strings(array: &dyn Array) -> Vec<String> {
 fn the_column_reference_lists_every_column() {
     let doc = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/columns.md")).unwrap();
     for m in METRICS {
-        assert!(doc.contains(&format!("| `{}` | {} |", m.name, m.unit)), "docs/columns.md lacks {}", m.name);
+        let row = format!("| `{}` | {} | {} |", m.name, m.unit, m.description);
+        assert!(doc.contains(&row), "docs/columns.md lacks the row {row}");
+    }
+    let model = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/model.md")).unwrap();
+    for m in METRICS {
+        let defined = [format!("\n{} ", m.name), format!("  {} ", m.name)].iter().any(|d| model.contains(d.as_str()));
+        assert!(defined, "docs/model.md §8 does not define {}", m.name);
     }
     for name in
         ["index", "run_id", "block", "replicate", "preset", "trajectory", "status", "message", "end_time", "wall_time"]

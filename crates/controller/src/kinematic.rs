@@ -1,10 +1,10 @@
-//! The backstepping kinematic law (MODEL.md §4, paper eqs. 13 and 15): pose error in the
+//! The backstepping kinematic law (docs/model.md §4, paper eqs. 13 and 15): pose error in the
 //! robot frame and the velocity commands `η_c = [v_c, ω_c]` that drive it to zero.
 
 use serde::{Deserialize, Serialize};
 use wmr_model::{Field, Measurement, Parameters, Slot, positive, wrap_angle};
 
-/// Gains of the kinematic law. Defaults `k1 = 5`, `k2 = 10`, `k3 = 5` (DEFAULTS.md).
+/// Gains of the kinematic law. Defaults `k1 = 5`, `k2 = 10`, `k3 = 5` (docs/model.md §9).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct KinematicGains {

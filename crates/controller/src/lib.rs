@@ -1,4 +1,4 @@
-//! The fault-tolerant tracking controller of MODEL.md §4–§6: a backstepping kinematic
+//! The fault-tolerant tracking controller of docs/model.md §4–§6: a backstepping kinematic
 //! loop that turns the pose error into velocity commands, and a sliding-mode velocity
 //! loop (integral or fractional-order surface; constant, exponential or super-twisting
 //! reaching law) that compensates the actuator fault with a disturbance observer.

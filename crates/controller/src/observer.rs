@@ -1,4 +1,4 @@
-//! The nonlinear disturbance observer (MODEL.md §5.3, paper eqs. 18–21):
+//! The nonlinear disturbance observer (docs/model.md §5.3, paper eqs. 18–21):
 //! `φ̂ = z + L η`, `ż = −L z − L (L η + M̄⁻¹ B̄ τ)`, so that `d/dt φ̂ = L (φ − φ̂)`,
 //! integrated with forward Euler at the control rate.
 

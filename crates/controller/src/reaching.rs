@@ -1,4 +1,4 @@
-//! Reaching laws (MODEL.md §5.2): the term `u_r` of the control that drives the sliding
+//! Reaching laws (docs/model.md §5.2): the term `u_r` of the control that drives the sliding
 //! variable to zero, `ṡ ≈ −u_r`, with the `sign` or S-function switching function.
 
 use std::borrow::Cow;

@@ -1,5 +1,5 @@
 //! The complete controller: kinematic law → sliding surface → reaching law, with the
-//! fault observer's estimate subtracted (MODEL.md §5.2):
+//! fault observer's estimate subtracted (docs/model.md §5.2):
 //!
 //! ```text
 //! τ = B̄⁻¹ M̄ ( η̇_c − φ̂ + λ ⊙ D^α g(e) + u_r )

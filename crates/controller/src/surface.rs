@@ -1,4 +1,4 @@
-//! Sliding surfaces (MODEL.md §5.1, paper eq. 23): `s = e + λ ⊙ D^(α−1) g(e)` with the
+//! Sliding surfaces (docs/model.md §5.1, paper eq. 23): `s = e + λ ⊙ D^(α−1) g(e)` with the
 //! power-law error `g(e) = |e|^ε sign(e)`. The integral surface is the special case
 //! `α = 0`, `ε = 1`, `s = e + λ ∫ e dt`.
 
@@ -175,7 +175,7 @@ impl Surface {
 
     /// Feeds the velocity error `e[n]` and returns the surface at step `n`.
     ///
-    /// `D^α g` is the backward difference of `D^(α−1) g` (MODEL.md §6), exact for the
+    /// `D^α g` is the backward difference of `D^(α−1) g` (docs/model.md §6), exact for the
     /// Grünwald–Letnikov sums; for `α = 0` it is `g(e) = e` itself.
     #[inline]
     pub fn step(&mut self, e: [f64; 2]) -> SurfaceValue {

@@ -1,4 +1,4 @@
-//! Closed-loop behaviour of every preset on the references (MODEL.md §4–§7).
+//! Closed-loop behaviour of every preset on the references (docs/model.md §4–§7).
 
 use wmr_controller::{ControllerParams, Preset, SmcController};
 use wmr_model::{
@@ -88,7 +88,7 @@ fn the_sliding_variable_obeys_its_discrete_dynamics_exactly() {
     // (so the plant's velocity integrates exactly over each held step). Composing the
     // control law with the plant gives, per step,
     //   (s[n+1] − s[n]) / h = Δη̇_c + λ Δe − u_r[n] + φ̂[n] − φ[n],
-    // an identity that holds to rounding only if every sign and matrix of MODEL.md
+    // an identity that holds to rounding only if every sign and matrix of docs/model.md
     // §1, §2, §5 is implemented as written.
     let fault = FaultParams { onset: 2.0, bias: [0.0, 0.0], ..FaultParams::default() };
     let exp = experiment(Trajectory::Lemniscate, fault, 4.0);

@@ -1,4 +1,4 @@
-//! `gl-fast` and `gl-short` against the `gl-full` reference (MODEL.md §6): the weights
+//! `gl-fast` and `gl-short` against the `gl-full` reference (docs/model.md §6): the weights
 //! the fast operator applies, its outputs over 10⁶ steps on a smooth and a chattering
 //! signal, and the bias of the short memory on a constant.
 

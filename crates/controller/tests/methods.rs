@@ -1,4 +1,4 @@
-//! The closed loop under `gl-fast` gives the metrics of `gl-full` (MODEL.md §6, §8): on
+//! The closed loop under `gl-fast` gives the metrics of `gl-full` (docs/model.md §6, §8): on
 //! the twelve default cases (every reference × the paper's presets, 30 s) and on
 //! fractional surfaces off the default order and power.
 //!

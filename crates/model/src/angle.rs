@@ -2,7 +2,7 @@
 
 use std::f64::consts::{PI, TAU};
 
-/// Wraps an angle in radians to `(−π, π]` (MODEL.md §4, the heading error `θ_e`).
+/// Wraps an angle in radians to `(−π, π]` (docs/model.md §4, the heading error `θ_e`).
 ///
 /// ```
 /// use std::f64::consts::PI;

@@ -1,4 +1,4 @@
-//! The actuator fault (MODEL.md §2): loss of effectiveness `ρ` and a sinusoidal bias
+//! The actuator fault (docs/model.md §2): loss of effectiveness `ρ` and a sinusoidal bias
 //! `b sin(w t)` from the onset `T_f` on, optionally ramped in over `T_ramp`.
 
 use serde::{Deserialize, Serialize};

@@ -1,5 +1,5 @@
 //! The physical side of one closed-loop experiment with a two-wheeled differential-drive
-//! robot: the plant (MODEL.md §1), the actuator fault (§2), the reference trajectories
+//! robot: the plant (docs/model.md §1), the actuator fault (§2), the reference trajectories
 //! (§3), the zero-order-hold RK4 time stepping with divergence detection (§7) and the
 //! tracking metrics (§8).
 //!

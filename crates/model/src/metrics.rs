@@ -1,4 +1,4 @@
-//! Tracking metrics of one run (MODEL.md §8), accumulated step by step with the
+//! Tracking metrics of one run (docs/model.md §8), accumulated step by step with the
 //! rectangle rule so that a run needs no stored time series.
 //!
 //! Every metric is declared once, in the `metrics!` list below: its column name, whether

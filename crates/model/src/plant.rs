@@ -1,11 +1,11 @@
-//! The differential-drive plant (MODEL.md §1): unicycle kinematics driven by the wheel
+//! The differential-drive plant (docs/model.md §1): unicycle kinematics driven by the wheel
 //! torques through `M̄ η̇ = B̄ τ_F`, with the optional actuator saturation.
 
 use serde::{Deserialize, Serialize};
 
 use crate::params::{CHANNELS, Field, Parameters, Range, Slot, positive};
 
-/// Physical parameters of the robot (MODEL.md §1, paper §5).
+/// Physical parameters of the robot (docs/model.md §1, paper §5).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlantParams {
@@ -80,7 +80,7 @@ impl Parameters for PlantParams {
 /// The full plant state `[x, y, θ, v, ω]` (pose in the world frame, body velocities).
 pub type PlantState = [f64; 5];
 
-/// The robot's initial state (MODEL.md §3: `q(0) = [0.5, 0.5, 0.1]`, `η(0) = [0, 0]`).
+/// The robot's initial state (docs/model.md §3: `q(0) = [0.5, 0.5, 0.1]`, `η(0) = [0, 0]`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct InitialState {

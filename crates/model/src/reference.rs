@@ -1,4 +1,4 @@
-//! Reference trajectories (MODEL.md §3), each evaluated in closed form at any time: the
+//! Reference trajectories (docs/model.md §3), each evaluated in closed form at any time: the
 //! paper's `circle` and `eight` (two tangent circles), and a smooth `lemniscate`.
 
 use std::f64::consts::{PI, TAU};

@@ -1,4 +1,4 @@
-//! Time stepping of the closed loop (MODEL.md §7): at each control instant the feedback
+//! Time stepping of the closed loop (docs/model.md §7): at each control instant the feedback
 //! law computes a torque, which is held (zero-order hold) while the plant advances one
 //! period with classical RK4; a run that leaves the finite numbers or strays too far from
 //! the reference ends as diverged, never as a panic.
@@ -21,7 +21,7 @@ pub struct SolverParams {
     /// Position-error norm in m beyond which the run ends as diverged. Default 100.
     pub divergence_bound: f64,
     /// Band in m that the position error must stay inside for the run to count as
-    /// recovered after the fault (MODEL.md §8). Default 0.05.
+    /// recovered after the fault (docs/model.md §8). Default 0.05.
     pub recovery_band: f64,
 }
 

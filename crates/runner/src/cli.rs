@@ -58,6 +58,9 @@ pub struct RunArgs {
     /// Write the time series of the run to this Parquet file.
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
+    /// Replace an existing trace file.
+    #[arg(long)]
+    pub force: bool,
     /// Keep every K-th step in the trace.
     #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     pub trace_every: u64,

@@ -65,6 +65,14 @@ fn number(v: Option<f64>) -> Value {
 
 fn run(args: RunArgs) -> Result<ExitCode> {
     let scenario = scenario_from(&args)?;
+    if let Some(path) = &args.trace {
+        if path.is_dir() {
+            bail!("--trace {}: is a folder; give the name of the file to write", path.display());
+        }
+        if path.exists() && !args.force {
+            bail!("--trace {}: the file exists; pass --force to replace it", path.display());
+        }
+    }
     let every = usize::try_from(args.trace_every).unwrap_or(usize::MAX);
     let mut trace = Trace::new(if args.trace.is_some() { every } else { usize::MAX });
     let record = simulate_with_probe(&scenario, &mut Workspace::default(), &mut trace);

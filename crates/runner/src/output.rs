@@ -318,9 +318,15 @@ pub fn write_trace(
     let arrays: Vec<ArrayRef> =
         trace.columns.iter().map(|c| Arc::new(Float64Array::from(c.clone())) as ArrayRef).collect();
     let partial = partial_path(path);
-    let mut writer = ArrowWriter::try_new(File::create(&partial)?, schema.clone(), Some(props))?;
-    writer.write(&RecordBatch::try_new(schema, arrays)?)?;
-    writer.close()?;
-    std::fs::rename(&partial, path)?;
-    Ok(())
+    let written = (|| {
+        let mut writer = ArrowWriter::try_new(File::create(&partial)?, schema.clone(), Some(props))?;
+        writer.write(&RecordBatch::try_new(schema, arrays)?)?;
+        writer.close()?;
+        std::fs::rename(&partial, path)?;
+        Ok(())
+    })();
+    if written.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    written
 }

@@ -1,4 +1,4 @@
-//! Grünwald–Letnikov fractional operators (MODEL.md §6) with lower terminal `t = 0`:
+//! Grünwald–Letnikov fractional operators (docs/model.md §6) with lower terminal `t = 0`:
 //!
 //! ```text
 //! D^γ f[n] ≈ h^(−γ) Σ_{k=0..n} w_k f[n−k],   w_0 = 1,  w_k = w_{k−1} (1 − (γ + 1)/k)

@@ -19,6 +19,9 @@ use wmr_model::Named;
 use crate::params::{Kind, ParamRef, ParamValue};
 use crate::scenario::{Scenario, ScenarioError};
 
+/// The longest sweep name (the default output folder's name).
+pub const MAX_NAME: usize = 100;
+
 /// The default cap on the number of runs of one sweep.
 pub const DEFAULT_MAX_RUNS: usize = 10_000_000;
 
@@ -514,6 +517,14 @@ impl Sweep {
                 None,
                 Some(format!("{name:?}")),
                 "`name` is the output folder: letters, digits, `-` and `_` only",
+            ));
+        }
+        if name.len() > MAX_NAME {
+            return Err(ctx.err(
+                Some(file.name.span().start),
+                None,
+                None,
+                format!("`name` is the output folder: at most {MAX_NAME} characters, not {}", name.len()),
             ));
         }
         let base = fixed(&ctx, &file.base)?;
@@ -1061,6 +1072,10 @@ seed = 3
         assert_eq!(
             err("name = \"x\"\n[[zip]]\n\"reaching.k1\" = [1, 2]\n\"reaching.k2\" = [1, 2, 3]\n"),
             "test.toml:4: block `main`, axis `reaching.k2`, value [1, 2, 3]: the axes of a `zip` group need equal lengths: this one has 3, the first has 2"
+        );
+        assert_eq!(
+            err(&format!("name = \"{}\"\n", "x".repeat(300))),
+            "test.toml:1: `name` is the output folder: at most 100 characters, not 300"
         );
         assert_eq!(
             err("name = \"a b\"\n"),
