@@ -29,6 +29,7 @@
 //! ```
 
 pub mod execute;
+pub mod journal;
 pub mod lock;
 pub mod manifest;
 pub mod output;
