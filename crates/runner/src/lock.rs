@@ -192,16 +192,29 @@ mod tests {
         std::thread::sleep(std::time::Duration::from_secs(120));
     }
 
+    /// The holder process, killed when dropped (also when the test fails).
+    struct Holder(std::process::Child);
+
+    impl Drop for Holder {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+
     #[test]
     fn lock_of_a_killed_process_does_not_block() {
         let dir = temp_dir("killed");
-        let mut child = Command::new(std::env::current_exe().unwrap())
-            .args(["lock::tests::holder_process", "--exact", "--ignored", "--nocapture", "--test-threads=1"])
-            .env(CHILD_DIR, &dir)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
+        let mut holder = Holder(
+            Command::new(std::env::current_exe().unwrap())
+                .args(["lock::tests::holder_process", "--exact", "--ignored", "--nocapture", "--test-threads=1"])
+                .env(CHILD_DIR, &dir)
+                .stdout(Stdio::piped())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap(),
+        );
+        let child = &mut holder.0;
         let mut stdout = BufReader::new(child.stdout.take().unwrap());
         let mut line = String::new();
         loop {
@@ -222,6 +235,7 @@ mod tests {
         child.wait().unwrap();
         let text = std::fs::read_to_string(dir.join(LOCK_FILE)).unwrap();
         assert!(text.starts_with(&format!("pid {} ", child.id())), "the stale file is still there: {text}");
+        drop(holder);
         let lock = FolderLock::acquire(&dir).expect("a dead holder's lock file does not block");
         let text = std::fs::read_to_string(lock.path()).unwrap();
         assert!(text.starts_with(&format!("pid {} ", std::process::id())), "{text}");
