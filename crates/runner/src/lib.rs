@@ -30,6 +30,8 @@
 
 pub mod cost;
 pub mod execute;
+pub mod journal;
+pub mod lock;
 pub mod manifest;
 pub mod output;
 pub mod params;
