@@ -3,8 +3,7 @@
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Output};
 
 use parquet::file::reader::{FileReader, SerializedFileReader};
 use serde_json::Value;
@@ -265,42 +264,6 @@ fn plan_describes_the_sweep_without_running_it() {
     assert!(!text.contains("#2 "), "{text}");
     assert!(text.contains("estimated time:"), "{text}");
     assert!(!Path::new("results/cli").exists());
-    let _ = std::fs::remove_dir_all(&dir);
-}
-
-#[test]
-fn interrupted_sweep_keeps_every_finished_run() {
-    let dir = temp_dir("interrupt");
-    let spec = dir.join("long.toml");
-    // 400 full-length FOSMC runs: far longer than the two seconds before the interrupt.
-    std::fs::write(&spec, "name = \"long\"\n[grid]\n\"surface.alpha\" = { linspace = [0.1, 0.9, 400] }\n").unwrap();
-    let out_dir = dir.join("out");
-    let child = Command::new(env!("CARGO_BIN_EXE_wmr"))
-        .args(["sweep", spec.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--threads", "2"])
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(2000));
-    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
-    assert!(status.success());
-    let start = Instant::now();
-    let out = child.wait_with_output().unwrap();
-    assert!(start.elapsed() < Duration::from_secs(20), "stops promptly");
-    assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
-    assert!(stderr(&out).contains("interrupted; the"), "{}", stderr(&out));
-    let table = out_dir.join("runs.parquet");
-    let n = rows(&table);
-    assert!(n > 0 && n < 400, "{n} rows");
-    let manifest: Value =
-        serde_json::from_str(&std::fs::read_to_string(out_dir.join("manifest.json")).unwrap()).unwrap();
-    assert_eq!(manifest["interrupted"], true);
-    assert_eq!(manifest["rows"].as_i64(), Some(n));
-    // The rows are the runs 0..n, in order.
-    use parquet::record::RowAccessor;
-    let reader = SerializedFileReader::new(File::open(&table).unwrap()).unwrap();
-    for (i, row) in reader.get_row_iter(None).unwrap().enumerate() {
-        assert_eq!(row.unwrap().get_ulong(0).unwrap(), i as u64);
-    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

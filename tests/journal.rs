@@ -430,9 +430,17 @@ fn identity_mismatch_is_refused_with_what_changed_and_accepted_with_force() {
     assert_eq!(journal.recover().unwrap().done_count(), 0, "a fresh journal starts empty");
     drop(journal);
 
+    // Without its identity (written before any part) a journal holds nothing: its
+    // creation was cut short, and resuming starts an empty one.
     fs::remove_file(Journal::dir_in(&out).join(IDENTITY_FILE)).unwrap();
+    assert!(!Journal::exists(&out));
+    let journal = Journal::open(&out, identity(666), OpenMode::Resume { force: false }).unwrap();
+    assert!(!journal.resumed());
+    assert_eq!(journal.recover().unwrap().done_count(), 0);
+    drop(journal);
+    fs::write(Journal::dir_in(&out).join(IDENTITY_FILE), "{ not json").unwrap();
     let err = Journal::open(&out, identity(666), OpenMode::Resume { force: false }).unwrap_err().to_string();
-    assert!(err.contains("the journal's identity is unreadable (cannot read "), "{err}");
+    assert!(err.contains("the journal's identity is unreadable ("), "{err}");
     fs::remove_dir_all(&out).unwrap();
 }
 

@@ -80,12 +80,46 @@ pub struct SweepArgs {
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
-    /// Replace an existing results table in the output folder.
+    /// Start over in a folder that holds a table or an interrupted sweep (the old table
+    /// stays until the new sweep completes); with --resume, resume despite a changed
+    /// sweep file or build.
     #[arg(long)]
     pub force: bool,
+    /// Continue the interrupted sweep in the output folder: nothing that finished is
+    /// computed again.
+    #[arg(long)]
+    pub resume: bool,
+    /// Re-run the rows of these statuses (failed, diverged, timeout), of an interrupted
+    /// sweep or of a complete table.
+    #[arg(long, value_name = "STATUS,…", value_delimiter = ',')]
+    pub retry: Vec<String>,
+    /// Set a parameter under every block, e.g. `--set solver.duration=5` (not one the
+    /// sweep varies; recorded in the manifest).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub set: Vec<String>,
+    /// Wall-clock limit of one run in seconds: a longer run becomes a `timeout` row.
+    #[arg(long, value_name = "SECONDS", value_parser = positive_seconds)]
+    pub run_timeout: Option<f64>,
+    /// Step budget of one run: a run of more steps becomes a `timeout` row unsimulated.
+    #[arg(long, value_name = "STEPS")]
+    pub max_steps: Option<usize>,
+    /// Make finished rows durable (fsynced in the journal) at least this often, in seconds.
+    #[arg(long, value_name = "SECONDS", default_value_t = 2.0, value_parser = positive_seconds)]
+    pub durable_every: f64,
+    /// Refuse a sweep whose estimated time is longer than this many hours.
+    #[arg(long, value_name = "HOURS", default_value_t = 24.0)]
+    pub max_hours: f64,
     /// Refuse sweeps with more runs than this.
     #[arg(long, value_name = "N", default_value_t = wmr_runner::sweep::DEFAULT_MAX_RUNS)]
     pub max_runs: usize,
+}
+
+/// A positive, finite number of seconds.
+fn positive_seconds(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err(format!("expected a positive number of seconds, got {text}")),
+    }
 }
 
 /// Arguments of `wmr plan`.
@@ -99,6 +133,9 @@ pub struct PlanArgs {
     /// Worker threads the time estimate assumes [default: one per core].
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+    /// Set a parameter under every block, as `wmr sweep --set` does.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub set: Vec<String>,
     /// Refuse sweeps with more runs than this.
     #[arg(long, value_name = "N", default_value_t = wmr_runner::sweep::DEFAULT_MAX_RUNS)]
     pub max_runs: usize,

@@ -2,32 +2,27 @@
 
 use std::collections::HashMap;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, Result, bail};
 use serde_json::{Map, Value, json};
 use wmr_model::METRICS;
 use wmr_runner::cost::CostModel;
-use wmr_runner::execute::{ExecuteOptions, execute};
-use wmr_runner::manifest::Provenance;
-use wmr_runner::output::{ResultsWriter, param_columns, write_trace};
+use wmr_runner::output::write_trace;
 use wmr_runner::params::{ParamValue, parameters};
 use wmr_runner::scenario::{Scenario, parse_overrides};
 use wmr_runner::simulation::{Status, Trace, Workspace, simulate_with_probe};
 use wmr_runner::sweep::design::Distribution;
 use wmr_runner::sweep::{BlockKind, Sweep};
 
-use crate::cli::{Cli, Command, PlanArgs, RunArgs, SweepArgs};
-use crate::progress::{Reporter, human};
+use crate::cli::{Cli, Command, PlanArgs, RunArgs};
+use crate::progress::human;
 
 /// Runs the chosen subcommand.
 pub fn dispatch(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Run(args) => run(args),
-        Command::Sweep(args) => sweep(args),
+        Command::Sweep(args) => crate::sweep_command::sweep(args),
         Command::Plan(args) => plan(args),
         Command::Params => params(),
     }
@@ -125,87 +120,6 @@ fn run(args: RunArgs) -> Result<ExitCode> {
     Ok(if record.status == Status::Failed { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
-fn out_dir(sweep: &Sweep, out: &Option<PathBuf>) -> PathBuf {
-    out.clone().unwrap_or_else(|| Path::new("results").join(&sweep.name))
-}
-
-fn write_atomically(path: &Path, text: &str) -> Result<()> {
-    let tmp = path.with_extension("json.partial");
-    std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
-}
-
-fn sweep(args: SweepArgs) -> Result<ExitCode> {
-    let sweep = Sweep::load(&args.spec, args.max_runs)?;
-    let dir = out_dir(&sweep, &args.out);
-    let table = dir.join("runs.parquet");
-    if table.exists() && !args.force {
-        bail!(
-            "{} already holds a results table; pass --force to replace it, or --out DIR to write elsewhere",
-            dir.display()
-        );
-    }
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let threads = args.threads.unwrap_or(0);
-    let resolved_threads = if threads == 0 { rayon::current_num_threads() } else { threads };
-    let provenance = Provenance::new(&sweep, resolved_threads);
-    let columns = param_columns(&sweep.varied());
-    let mut meta = HashMap::new();
-    meta.insert("wmr.sweep".to_owned(), serde_json::to_string(&provenance)?);
-    let mut writer = ResultsWriter::create(&table, columns.clone(), meta)
-        .with_context(|| format!("cannot create {}", table.display()))?;
-
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(signal, Arc::clone(&stop)).context("cannot install the interrupt handler")?;
-    }
-    let model = CostModel::calibrate();
-    let work = model.sweep_seconds(&sweep);
-    if !args.quiet {
-        eprintln!(
-            "wmr: sweep `{}`: {} runs on {} threads -> {} (estimated {})",
-            sweep.name,
-            sweep.len(),
-            resolved_threads,
-            table.display(),
-            human(work / resolved_threads as f64)
-        );
-    }
-    let mut reporter = Reporter::new(&sweep, model, work, args.quiet);
-    let summary = execute(
-        &sweep,
-        &columns,
-        &mut writer,
-        ExecuteOptions { threads, ..ExecuteOptions::default() },
-        &stop,
-        &mut reporter,
-    )?;
-    let manifest =
-        provenance.finish(&summary, "runs.parquet", columns.iter().map(|c| (c.name.clone(), c.param.path())).collect());
-    let manifest_text = serde_json::to_string_pretty(&manifest)?;
-    writer
-        .finish(&[("wmr.manifest".to_owned(), serde_json::to_string(&manifest)?)])
-        .with_context(|| format!("cannot finish {}", table.display()))?;
-    write_atomically(&dir.join("manifest.json"), &(manifest_text + "\n"))?;
-    if !args.quiet {
-        eprintln!(
-            "wmr: {} rows ({} ok, {} diverged, {} failed) in {:.1} s -> {}",
-            summary.written,
-            summary.counts[0],
-            summary.counts[1],
-            summary.counts[2],
-            summary.elapsed,
-            table.display()
-        );
-    }
-    if summary.interrupted && stop.load(Ordering::Relaxed) {
-        eprintln!("wmr: interrupted; the {} finished runs are in {}", summary.written, table.display());
-        return Ok(ExitCode::from(130));
-    }
-    Ok(if summary.counts[2] > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
-}
-
 fn brief(values: &[ParamValue]) -> String {
     let show: Vec<String> = values.iter().map(|v| v.to_string()).collect();
     if show.len() <= 8 {
@@ -216,7 +130,8 @@ fn brief(values: &[ParamValue]) -> String {
 }
 
 fn plan(args: PlanArgs) -> Result<ExitCode> {
-    let sweep = Sweep::load(&args.spec, args.max_runs)?;
+    let overrides = parse_overrides(&args.set).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let sweep = Sweep::load(&args.spec, args.max_runs)?.with_overrides(overrides)?;
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
     let seconds = CostModel::calibrate().sweep_seconds(&sweep) / threads.max(1) as f64;
     print!("{}", describe_plan(&sweep, args.show)?);
@@ -241,6 +156,9 @@ pub fn describe_plan(sweep: &Sweep, show: usize) -> Result<String> {
     }
     for (path, value, line) in &sweep.base {
         writeln!(out, "  base {} = {value}  (line {line})", path.path())?;
+    }
+    for (path, value) in &sweep.overrides {
+        writeln!(out, "  --set {} = {value}", path.path())?;
     }
     for (b, block) in sweep.blocks.iter().enumerate() {
         let mut factors: Vec<String> = block.axes.iter().map(|a| a.len().to_string()).collect();

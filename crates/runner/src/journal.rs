@@ -835,7 +835,9 @@ impl Journal {
 
     /// Whether `out_dir` holds a journal.
     pub fn exists(out_dir: &Path) -> bool {
-        Self::dir_in(out_dir).is_dir()
+        // The identity is written (durably) before any part: a folder without it is a
+        // journal whose creation was cut short, holding nothing.
+        Self::dir_in(out_dir).join(IDENTITY_FILE).is_file()
     }
 
     /// Opens the journal of `out_dir` (which must exist; hold its
@@ -855,7 +857,7 @@ impl Journal {
                 create_journal(out_dir, &identity)?;
             }
             OpenMode::Resume { force } => {
-                if dir.is_dir() {
+                if Self::exists(out_dir) {
                     let changes = match read_identity(&dir) {
                         Ok(stored) => identity.changes_since(&stored),
                         Err(e) => vec![format!("the journal's identity is unreadable ({e})")],
@@ -869,6 +871,7 @@ impl Journal {
                     resumed = true;
                     overridden = changes;
                 } else {
+                    remove_journal(out_dir)?;
                     create_journal(out_dir, &identity)?;
                 }
             }

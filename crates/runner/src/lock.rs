@@ -125,13 +125,8 @@ fn parse_pid(line: &str) -> Option<u32> {
 
 #[cfg(test)]
 mod tests {
-    use std::io::{BufRead, BufReader};
-    use std::process::{Command, Stdio};
 
     use super::*;
-
-    /// Environment variable that makes [`holder_process`] hold a lock.
-    const CHILD_DIR: &str = "WMR_LOCK_TEST_HOLD";
 
     fn temp_dir(name: &str) -> PathBuf {
         let dir = std::env::temp_dir().join(format!("wmr-lock-{name}-{}", std::process::id()));
@@ -177,70 +172,6 @@ mod tests {
         let err = FolderLock::acquire(&dir).unwrap_err().to_string();
         assert!(err.starts_with(&format!("cannot open lock file {}: ", dir.join(LOCK_FILE).display())), "{err}");
         std::fs::remove_dir_all(dir.parent().unwrap()).unwrap();
-    }
-
-    /// Not a test on its own: with `WMR_LOCK_TEST_HOLD=DIR` it locks DIR, says so on
-    /// stdout and waits to be killed. Run by
-    /// [`lock_of_a_killed_process_does_not_block`].
-    #[test]
-    #[ignore = "helper process of lock_of_a_killed_process_does_not_block"]
-    fn holder_process() {
-        let Some(dir) = std::env::var_os(CHILD_DIR) else { return };
-        let _lock = FolderLock::acquire(Path::new(&dir)).unwrap();
-        println!("\nholder-locked");
-        io::stdout().flush().unwrap();
-        std::thread::sleep(std::time::Duration::from_secs(120));
-    }
-
-    /// The holder process, killed when dropped (also when the test fails).
-    struct Holder(std::process::Child);
-
-    impl Drop for Holder {
-        fn drop(&mut self) {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
-
-    #[test]
-    fn lock_of_a_killed_process_does_not_block() {
-        let dir = temp_dir("killed");
-        let mut holder = Holder(
-            Command::new(std::env::current_exe().unwrap())
-                .args(["lock::tests::holder_process", "--exact", "--ignored", "--nocapture", "--test-threads=1"])
-                .env(CHILD_DIR, &dir)
-                .stdout(Stdio::piped())
-                .stderr(Stdio::null())
-                .spawn()
-                .unwrap(),
-        );
-        let child = &mut holder.0;
-        let mut stdout = BufReader::new(child.stdout.take().unwrap());
-        let mut line = String::new();
-        loop {
-            line.clear();
-            if stdout.read_line(&mut line).unwrap() == 0 {
-                panic!("the holder process ended before locking: {:?}", child.wait());
-            }
-            // libtest prints the test's name on the same line as its first output.
-            if line.contains("holder-locked") {
-                break;
-            }
-        }
-        match FolderLock::acquire(&dir) {
-            Err(LockError::Held { pid, .. }) => assert_eq!(pid, Some(child.id())),
-            other => panic!("expected Held by the child, got {other:?}"),
-        }
-        child.kill().unwrap(); // SIGKILL: no destructor runs in the child.
-        child.wait().unwrap();
-        let text = std::fs::read_to_string(dir.join(LOCK_FILE)).unwrap();
-        assert!(text.starts_with(&format!("pid {} ", child.id())), "the stale file is still there: {text}");
-        drop(holder);
-        let lock = FolderLock::acquire(&dir).expect("a dead holder's lock file does not block");
-        let text = std::fs::read_to_string(lock.path()).unwrap();
-        assert!(text.starts_with(&format!("pid {} ", std::process::id())), "{text}");
-        drop(lock);
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -9,6 +9,7 @@
 mod cli;
 mod commands;
 mod progress;
+mod sweep_command;
 
 use std::process::ExitCode;
 

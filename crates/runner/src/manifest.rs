@@ -23,8 +23,14 @@ pub struct Provenance {
     pub spec_file: String,
     /// Full text of the sweep file.
     pub spec_text: String,
+    /// SHA-256 of the sweep file's text.
+    pub spec_hash: String,
+    /// Values set on the command line (`--set PATH=VALUE`), applied under every block.
+    pub overrides: Vec<String>,
     /// Program name and version.
     pub tool: String,
+    /// The build: version and git commit (a journal refuses to resume under another).
+    pub build: String,
     /// Git commit of the build, if known.
     pub git_commit: Option<String>,
     /// Host name.
@@ -53,6 +59,11 @@ pub struct Manifest {
     pub status_counts: StatusCounts,
     /// True if the sweep was stopped before all runs were done.
     pub interrupted: bool,
+    /// `complete`, or `interrupted` for a table that lacks some runs (also in the Parquet
+    /// metadata key `wmr.status`).
+    pub status: String,
+    /// True if this execution continued an interrupted sweep (`--resume`).
+    pub resumed: bool,
     /// The results table, relative to the manifest.
     pub table: String,
     /// Parameter columns of the table and the scenario paths they come from.
@@ -80,7 +91,10 @@ impl Provenance {
             description: sweep.description.clone(),
             spec_file: sweep.path.display().to_string(),
             spec_text: sweep.text.clone(),
+            spec_hash: spec_hash(&sweep.text),
+            overrides: sweep.overrides.iter().map(|(p, v)| format!("{}={v}", p.path())).collect(),
             tool: format!("wmr {}", env!("CARGO_PKG_VERSION")),
+            build: build_id(),
             git_commit: GIT_COMMIT.filter(|c| !c.is_empty()).map(str::to_owned),
             host: host_name(),
             threads,
@@ -103,10 +117,23 @@ impl Provenance {
                 timeout: summary.counts[3],
             },
             interrupted: summary.interrupted,
+            status: if summary.interrupted { "interrupted" } else { "complete" }.to_owned(),
+            resumed: false,
             table: table.to_owned(),
             parameter_columns,
         }
     }
+}
+
+/// SHA-256 of a sweep file's text, in hex.
+pub fn spec_hash(text: &str) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(text.as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The build of this program: version and git commit.
+pub fn build_id() -> String {
+    format!("wmr {} ({})", env!("CARGO_PKG_VERSION"), GIT_COMMIT.filter(|c| !c.is_empty()).unwrap_or("unknown commit"))
 }
 
 /// The machine's host name, or `unknown`.

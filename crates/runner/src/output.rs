@@ -21,6 +21,7 @@ use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use wmr_model::METRICS;
 
+use crate::journal::JournalWriter;
 use crate::params::{Kind, ParamRef, ParamValue};
 use crate::scenario::Scenario;
 use crate::simulation::{RunRecord, TRACE_COLUMNS, Trace};
@@ -249,7 +250,8 @@ impl ResultsWriter {
     }
 }
 
-fn rows_to_batch(
+/// The record batch of `rows` in the results schema.
+pub fn rows_to_batch(
     schema: &SchemaRef,
     columns: &[ParamColumn],
     rows: &[ResultRow],
@@ -304,6 +306,55 @@ fn rows_to_batch(
     arrays.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.record.end_time))));
     arrays.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.record.wall_time))));
     RecordBatch::try_new(schema.clone(), arrays)
+}
+
+/// Rows into a durable journal: finished rows are gathered into a batch at each tick of
+/// the executor (about ten times a second) and handed to the [`JournalWriter`], which
+/// makes them durable within its delay (two seconds by default).
+pub struct JournalSink {
+    writer: JournalWriter,
+    schema: SchemaRef,
+    columns: Vec<ParamColumn>,
+    pending: Vec<ResultRow>,
+}
+
+impl JournalSink {
+    /// A sink writing rows with `columns` through `writer`, whose schema is `schema`.
+    pub fn new(writer: JournalWriter, schema: SchemaRef, columns: Vec<ParamColumn>) -> Self {
+        Self { writer, schema, columns, pending: Vec::new() }
+    }
+
+    fn hand_over(&mut self) -> anyhow::Result<()> {
+        if !self.pending.is_empty() {
+            let batch = rows_to_batch(&self.schema, &self.columns, &self.pending)?;
+            self.pending.clear();
+            self.writer.push(batch)?;
+        }
+        Ok(())
+    }
+
+    /// Makes every row pushed so far durable.
+    pub fn flush(&mut self) -> anyhow::Result<()> {
+        self.hand_over()?;
+        self.writer.flush()?;
+        Ok(())
+    }
+}
+
+impl crate::execute::RowSink for JournalSink {
+    fn push(&mut self, row: ResultRow) -> anyhow::Result<()> {
+        self.pending.push(row);
+        if self.pending.len() >= BATCH_ROWS {
+            self.hand_over()?;
+        }
+        Ok(())
+    }
+
+    fn tick(&mut self) -> anyhow::Result<()> {
+        self.hand_over()?;
+        self.writer.tick()?;
+        Ok(())
+    }
 }
 
 /// Writes a trace (one row per kept step, all `Float64`) to `path`.

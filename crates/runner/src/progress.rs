@@ -23,6 +23,7 @@ pub struct Reporter<'a> {
     start: Instant,
     last_log: Instant,
     last_message: Instant,
+    total: usize,
     total_work: f64,
     done_work: f64,
     done: usize,
@@ -56,6 +57,7 @@ impl<'a> Reporter<'a> {
             start: now,
             last_log: now,
             last_message: now,
+            total: sweep.len(),
             total_work,
             done_work: 0.0,
             done: 0,
@@ -83,7 +85,7 @@ impl<'a> Reporter<'a> {
     }
 
     fn line(&self) -> String {
-        let total = self.sweep.len();
+        let total = self.total;
         format!(
             "wmr: {}/{total} runs ({:.0}%), {}",
             self.done,
@@ -94,6 +96,13 @@ impl<'a> Reporter<'a> {
 }
 
 impl Progress for Reporter<'_> {
+    fn started(&mut self, total: usize, _threads: usize) {
+        self.total = total;
+        if let Some(bar) = &self.bar {
+            bar.set_length(total as u64);
+        }
+    }
+
     fn finished(&mut self, row: &ResultRow) {
         self.done += 1;
         match row.record.status {

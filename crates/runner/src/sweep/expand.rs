@@ -194,6 +194,8 @@ pub struct Sweep {
     pub blocks: Vec<Block>,
     /// `[base]` values with their lines.
     pub base: Vec<(ParamRef, ParamValue, usize)>,
+    /// Values set from the command line (`--set`), applied under every block.
+    pub overrides: Vec<(ParamRef, ParamValue)>,
     starts: Vec<usize>,
     total: usize,
 }
@@ -675,6 +677,7 @@ impl Sweep {
             text: text.to_owned(),
             blocks,
             base,
+            overrides: Vec::new(),
             starts,
             total,
         };
@@ -709,6 +712,47 @@ impl Sweep {
             })
             .collect::<Result<Vec<_>, _>>()?;
         Ok(RandomBlock { design, samples, seed, replicates, axes, points })
+    }
+
+    /// The sweep with `overrides` (from `--set`) applied under every block: after
+    /// `[base]` and each block's `set`, before the axes. A parameter that a block varies
+    /// cannot be overridden (the axis would silently win); every scenario is validated
+    /// again.
+    pub fn with_overrides(mut self, overrides: Vec<(ParamRef, ParamValue)>) -> Result<Self, SpecError> {
+        let err = |block: &Block, axis: String, line: usize, message: String| SpecError {
+            file: self.path.clone(),
+            line: Some(line),
+            column: None,
+            block: Some(block.name.clone()),
+            axis: Some(axis),
+            value: None,
+            message,
+        };
+        for block in &self.blocks {
+            let axes = block.axes.iter().flat_map(|a| a.columns.iter().map(|c| (c.path, c.line)));
+            let random = match &block.kind {
+                BlockKind::Random(r) => r.axes.iter().map(|a| (a.path, a.line)).collect(),
+                BlockKind::Grid => Vec::new(),
+            };
+            for (axis, line) in axes.chain(random) {
+                if let Some((p, _)) = overrides.iter().find(|(p, _)| p.overlaps(&axis)) {
+                    return Err(err(
+                        block,
+                        axis.path(),
+                        line,
+                        format!("--set {} overrides a parameter this block varies; drop it or edit the axis", p.path()),
+                    ));
+                }
+            }
+        }
+        for block in &mut self.blocks {
+            for (p, v) in &overrides {
+                p.apply(&mut block.scenario, v);
+            }
+        }
+        self.overrides = overrides;
+        self.validate_all()?;
+        Ok(self)
     }
 
     /// Number of runs.
@@ -832,10 +876,16 @@ impl Sweep {
                 BlockKind::Grid => vec![],
             })
             .chain(block.set.iter().map(|(p, _, l)| (*p, *l)))
-            .chain(self.base.iter().map(|(p, _, l)| (*p, *l)));
+            .chain(self.base.iter().map(|(p, _, l)| (*p, *l)))
+            .chain(self.overrides.iter().map(|(p, _)| (*p, 0)));
         for (param, line) in lines {
             let path = param.path();
             if matches(&path) {
+                if line == 0 {
+                    located.line = None;
+                    located.message = format!("--set {path}: {}", located.message);
+                    break;
+                }
                 located.axis = Some(path);
                 located.line = Some(line);
                 located.value = point
