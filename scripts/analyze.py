@@ -1,22 +1,24 @@
 #!/usr/bin/env python3
-"""Paper-style comparison of the controller presets from a `wmr sweep` results table.
+"""What a `wmr sweep` varied, and which runs were best, from its results table.
 
-For each reference trajectory, prints one row per preset (ISMC, ISMC+ERA, ISMC+STA,
-FOSMC, FOSMC+ERA, FOSMC+STA, those present) with the ISE, IAE and ITAE of the x and
-y tracking errors, as in Tables 2, 3, 5 and 6 of the paper, followed by a ranking of
-the presets by ISE_x + ISE_y (or by the metric given with --metric; lower is better).
+For each reference trajectory and controller preset the script prints the best *run*
+(the one with the lowest score, ISE x + ISE y by default or --metric), whole: its
+ISE/IAE/ITAE of x and y (the paper's tables 2, 3, 5 and 6), the values of every swept
+parameter it ran with, and its run id -- never minima taken from different runs.
+Then, for each swept parameter other than preset and trajectory, the best score at each
+of its values, per preset and trajectory: how the outcome depends on what was varied.
 
-Only rows whose status is ``ok`` are used. When several rows share a trajectory and
-a preset (a sweep over other parameters), each column reports the best (minimum)
-value over those rows, the ``rows`` column gives their count, and the ranking uses
-the best single run.
+Names come from the table itself: presets, trajectories and the swept parameter columns
+(listed in the manifest embedded in the Parquet metadata, key ``wmr.manifest``); the
+preset labels follow the tool's naming rule (``fosmc-sta`` is FOSMC+STA).
 
-The table is computed independently with pandas and with polars (``--engine``);
-with ``--engine both`` (the default) the script checks that the two agree to a
-relative tolerance of 1e-12 and stops with an error if they do not.
+Only rows whose status is ``ok`` are used; the others are counted. The best runs are
+computed independently with pandas and with polars (``--engine``); with ``--engine both``
+(the default) the script checks that the two agree exactly and stops with an error if
+they do not.
 
 Usage:
-    python scripts/analyze.py [results/paper/runs.parquet | results/paper]
+    python scripts/analyze.py [results/alpha | results/alpha/runs.parquet]
         [--engine pandas|polars|both] [--metric NAME] [--csv OUT]
 """
 
@@ -24,25 +26,13 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import math
 import sys
 from pathlib import Path
 
 DEFAULT_TABLE = Path("results/paper/runs.parquet")
 TABLE_FILE = "runs.parquet"
-
-PRESETS = ["ismc", "ismc-era", "ismc-sta", "fosmc", "fosmc-era", "fosmc-sta"]
-LABELS = {
-    "ismc": "ISMC",
-    "ismc-era": "ISMC+ERA",
-    "ismc-sta": "ISMC+STA",
-    "fosmc": "FOSMC",
-    "fosmc-era": "FOSMC+ERA",
-    "fosmc-sta": "FOSMC+STA",
-}
-TRAJECTORIES = ["circle", "eight", "lemniscate"]
-
-# Columns of the comparison, in print order: (column, heading).
 TABLE_METRICS = [
     ("ise_x", "ISE x"),
     ("iae_x", "IAE x"),
@@ -51,16 +41,8 @@ TABLE_METRICS = [
     ("iae_y", "IAE y"),
     ("itae_y", "ITAE y"),
 ]
-METRIC_COLUMNS = [
-    "ise_x", "iae_x", "itae_x", "ise_y", "iae_y", "itae_y",
-    "ise_theta", "iae_theta", "itae_theta",
-    "ise_x_post", "iae_x_post", "itae_x_post", "ise_y_post", "iae_y_post", "itae_y_post",
-    "ise_v", "ise_omega", "pos_err_max_post", "pos_err_final", "recovery_time",
-    "effort", "tau_peak", "chatter_right", "chatter_left", "fault_est_rms",
-]
-DEFAULT_SCORE = "ise_x+ise_y"
 SCORE = "score"
-RTOL = 1e-12
+IDENTITY = ["trajectory", "preset"]
 
 
 class AnalysisError(Exception):
@@ -68,7 +50,6 @@ class AnalysisError(Exception):
 
 
 def resolve_table(arg: str | None) -> Path:
-    """The runs.parquet file named by `arg` (a file, or a results folder holding one)."""
     path = Path(arg) if arg else DEFAULT_TABLE
     if path.is_dir():
         path = path / TABLE_FILE
@@ -77,244 +58,153 @@ def resolve_table(arg: str | None) -> Path:
     return path
 
 
-def score_terms(metric: str | None) -> list[str]:
-    """The metric columns summed into the ranking score."""
-    return ["ise_x", "ise_y"] if metric is None else [metric]
+def label(preset: str) -> str:
+    """The paper's label of a preset name: `fosmc-sta` -> `FOSMC+STA`."""
+    return preset.upper().replace("-", "+")
 
 
-def score_name(metric: str | None) -> str:
-    return "ISE x + ISE y" if metric is None else metric
-
-
-def check_columns(path: Path, metric: str | None) -> list[str]:
-    """The columns to load; fails naming the file when any of them is missing."""
+def table_info(path: Path) -> tuple[list[str], list[str]]:
+    """The table's column names and its swept parameter columns (from the manifest)."""
     import pyarrow.parquet as pq
 
     try:
+        meta = pq.read_metadata(path)
         names = pq.read_schema(path).names
     except Exception as e:  # noqa: BLE001 - any read error ends the script the same way
         raise AnalysisError(f"cannot read {path} as Parquet: {e}") from e
-    needed = ["trajectory", "preset", "status"] + [m for m, _ in TABLE_METRICS]
-    for term in score_terms(metric):
-        if term not in needed:
-            needed.append(term)
-    missing = [c for c in needed if c not in names]
-    if missing:
-        raise AnalysisError(f"{path} lacks required column(s): {', '.join(missing)}")
-    if metric is not None and metric not in METRIC_COLUMNS:
-        print(f"note: {metric} is not one of the standard metric columns; ranking by it anyway", file=sys.stderr)
-    return needed
+    kv = {k.decode(): v.decode() for k, v in (meta.metadata or {}).items()}
+    if "wmr.manifest" not in kv:
+        raise AnalysisError(f"{path} is not a wmr results table (no wmr.manifest metadata)")
+    manifest = json.loads(kv["wmr.manifest"])
+    swept = [c for c, _ in manifest.get("parameter_columns", [])]
+    if manifest.get("status") == "interrupted":
+        print(f"warning: {path} is an interrupted sweep; resume it before trusting its best runs", file=sys.stderr)
+    return names, swept
 
 
-# A comparison is a dict {(trajectory, preset): {"rows": int, metric: float, ..., "score": float}};
-# missing values are NaN.
+def score_terms(metric: str | None) -> list[str]:
+    return ["ise_x", "ise_y"] if metric is None else [metric]
 
 
-def compute_pandas(path: Path, columns: list[str], metric: str | None) -> tuple[dict, int]:
-    """The comparison computed with pandas, and the number of rows left out (not ok)."""
+def best_pandas(path: Path, columns: list[str], terms: list[str], keys: list[str]) -> tuple[dict, int]:
+    """The best run of each group of `keys` (pandas), and the rows left out."""
     import pandas as pd
 
-    try:
-        df = pd.read_parquet(path, engine="pyarrow", columns=columns)
-    except Exception as e:  # noqa: BLE001 - any read error ends the script the same way
-        raise AnalysisError(f"pandas cannot read {path}: {e}") from e
-    status = df["status"].astype(str)
-    ok = df.loc[status == "ok"].copy()
-    ok["trajectory"] = ok["trajectory"].astype(str)
-    ok["preset"] = ok["preset"].astype(str)
-    terms = score_terms(metric)
-    score = ok[terms[0]].astype("float64")
-    for term in terms[1:]:
-        score = score + ok[term].astype("float64")
-    ok[SCORE] = score
-    value_columns = [m for m, _ in TABLE_METRICS] + [SCORE]
-    grouped = ok.groupby(["trajectory", "preset"], sort=False)
-    best = grouped[value_columns].min()
-    counts = grouped.size()
+    df = pd.read_parquet(path, engine="pyarrow", columns=columns)
+    ok = df[df["status"].astype(str) == "ok"].copy()
+    for k in keys:
+        if str(ok[k].dtype) in ("category", "str", "object", "string"):
+            ok[k] = ok[k].astype(str)
+    ok[SCORE] = sum(ok[t].astype("float64") for t in terms)
+    ok = ok[ok[SCORE].notna()].sort_values([SCORE, "index"], kind="mergesort")
+    best = ok.groupby(keys, sort=False, dropna=False).head(1)
     out = {}
-    for key, row in best.iterrows():
-        entry = {"rows": int(counts.loc[key])}
-        for c in value_columns:
-            v = row[c]
-            entry[c] = float("nan") if pd.isna(v) else float(v)
-        out[(str(key[0]), str(key[1]))] = entry
+    for _, row in best.iterrows():
+        out[tuple(str(row[k]) if isinstance(row[k], str) else float(row[k]) for k in keys)] = {
+            c: (row[c] if not isinstance(row[c], float) else float(row[c])) for c in columns + [SCORE]
+        }
     return out, int(len(df) - len(ok))
 
 
-def compute_polars(path: Path, columns: list[str], metric: str | None) -> tuple[dict, int]:
-    """The comparison computed with polars, and the number of rows left out (not ok)."""
+def best_polars(path: Path, columns: list[str], terms: list[str], keys: list[str]) -> tuple[dict, int]:
+    """The best run of each group of `keys` (polars), and the rows left out."""
     import polars as pl
 
-    try:
-        df = pl.read_parquet(path, columns=columns)
-    except Exception as e:  # noqa: BLE001 - any read error ends the script the same way
-        raise AnalysisError(f"polars {pl.__version__} cannot read {path}: {e}") from e
-    ok = df.filter(pl.col("status").cast(pl.String) == "ok").with_columns(
-        pl.col("trajectory").cast(pl.String),
-        pl.col("preset").cast(pl.String),
-    )
-    terms = score_terms(metric)
-    score = pl.col(terms[0]).cast(pl.Float64)
-    for term in terms[1:]:
-        score = score + pl.col(term).cast(pl.Float64)
-    # NaN and null both count as missing, as in pandas.
-    ok = ok.with_columns(score.alias(SCORE)).with_columns(
-        [pl.col(c).cast(pl.Float64).fill_nan(None) for c in [m for m, _ in TABLE_METRICS] + [SCORE]]
-    )
-    value_columns = [m for m, _ in TABLE_METRICS] + [SCORE]
-    best = ok.group_by(["trajectory", "preset"]).agg(
-        [pl.len().alias("rows")] + [pl.col(c).min() for c in value_columns]
-    )
+    df = pl.read_parquet(path, columns=columns)
+    casts = [pl.col(k).cast(pl.String) for k in keys if df.schema[k] in (pl.Categorical, pl.String)]
+    ok = df.filter(pl.col("status").cast(pl.String) == "ok").with_columns(casts)
+    score = sum((pl.col(t).cast(pl.Float64) for t in terms[1:]), pl.col(terms[0]).cast(pl.Float64))
+    ok = ok.with_columns(score.fill_nan(None).alias(SCORE)).drop_nulls(SCORE).sort([SCORE, "index"])
+    best = ok.group_by(keys, maintain_order=True).first()
     out = {}
     for row in best.iter_rows(named=True):
-        entry = {"rows": int(row["rows"])}
-        for c in value_columns:
-            v = row[c]
-            entry[c] = float("nan") if v is None else float(v)
-        out[(row["trajectory"], row["preset"])] = entry
+        out[tuple(row[k] if isinstance(row[k], str) else float(row[k]) for k in keys)] = {
+            c: row[c] for c in columns + [SCORE]
+        }
     return out, int(df.height - ok.height)
 
 
-def close(a: float, b: float) -> bool:
-    if math.isnan(a) or math.isnan(b):
-        return math.isnan(a) and math.isnan(b)
-    return a == b or abs(a - b) <= RTOL * max(abs(a), abs(b))
-
-
-def compare(a: dict, b: dict) -> list[str]:
-    """Differences between two comparisons (empty when they agree)."""
+def agree(a: dict, b: dict) -> list[str]:
     problems = []
     if set(a) != set(b):
-        only_a = sorted(set(a) - set(b))
-        only_b = sorted(set(b) - set(a))
-        problems.append(f"different groups: only pandas {only_a}, only polars {only_b}")
-    for key in sorted(set(a) & set(b)):
-        for c, va in a[key].items():
-            vb = b[key][c]
-            same = va == vb if c == "rows" else close(va, vb)
-            if not same:
-                problems.append(f"{key[0]}/{key[1]} {c}: pandas {va!r} vs polars {vb!r}")
+        problems.append(f"different groups: {sorted(set(a) ^ set(b), key=str)[:5]}")
+    for key in set(a) & set(b):
+        if a[key]["run_id"] != b[key]["run_id"]:
+            problems.append(f"{key}: best run {a[key]['run_id']} (pandas) vs {b[key]['run_id']} (polars)")
     return problems
 
 
-def order(values, known: list[str]) -> list[str]:
-    """`values` in the order of `known`, unknown ones after them alphabetically."""
-    values = set(values)
-    return [v for v in known if v in values] + sorted(values - set(known))
+def fmt(v) -> str:
+    if isinstance(v, float):
+        return "n/a" if math.isnan(v) else f"{v:.4g}"
+    return str(v)
 
 
-def label(preset: str) -> str:
-    return LABELS.get(preset, preset.upper())
-
-
-def fmt(v: float) -> str:
-    return "n/a" if math.isnan(v) else f"{v:.3e}"
-
-
-def ranking(result: dict, trajectory: str) -> list[tuple[str, float]]:
-    """Presets of `trajectory` by ascending score (missing scores last)."""
-    items = [(p, e[SCORE]) for (t, p), e in result.items() if t == trajectory]
-    known = order([p for p, _ in items], PRESETS)
-    items.sort(key=lambda it: (math.isnan(it[1]), it[1] if not math.isnan(it[1]) else 0.0, known.index(it[0])))
-    return items
-
-
-def report(result: dict, excluded: int, path: Path, metric: str | None, engines: str) -> None:
-    total_ok = sum(e["rows"] for e in result.values())
-    print(f"Results: {path}")
-    print(f"Rows used: {total_ok} ok ({excluded} diverged or failed left out); computed with {engines}")
-    if not result:
-        print("No ok rows: nothing to compare.")
-        return
-    several = any(e["rows"] > 1 for e in result.values())
-    headings = [h for _, h in TABLE_METRICS]
-    label_width = max(len("Preset"), *(len(label(p)) for _, p in result))
-    for trajectory in order({t for t, _ in result}, TRAJECTORIES):
-        presets = order([p for t, p in result if t == trajectory], PRESETS)
-        print()
-        title = f"Trajectory: {trajectory}"
-        if several:
-            title += " (best, i.e. minimum, of each metric over the rows of each preset; 'rows' counts them)"
-        print(title)
-        header = f"{'Preset':<{label_width}}  {'rows':>5}" + "".join(f"  {h:>10}" for h in headings)
-        print(header)
-        print("-" * len(header))
-        for p in presets:
-            e = result[(trajectory, p)]
-            line = f"{label(p):<{label_width}}  {e['rows']:>5}"
-            line += "".join(f"  {fmt(e[m]):>10}" for m, _ in TABLE_METRICS)
-            print(line)
-        ranked = ranking(result, trajectory)
-        basis = f"{score_name(metric)}" + (" of the best run" if several else "")
-        text = ""
-        for i, (p, s) in enumerate(ranked):
-            if i:
-                text += " = " if close(s, ranked[i - 1][1]) else " < "
-            text += f"{label(p)} ({fmt(s)})"
-        print(f"Ranking by {basis}: {text}")
-
-
-def write_csv(result: dict, out: Path, metric: str | None) -> None:
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with out.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["trajectory", "preset", "label", "rows"] + [m for m, _ in TABLE_METRICS] + ["score", "rank"])
-        for trajectory in order({t for t, _ in result}, TRAJECTORIES):
-            ranks = {p: i + 1 for i, (p, _) in enumerate(ranking(result, trajectory))}
-            for p in order([p for t, p in result if t == trajectory], PRESETS):
-                e = result[(trajectory, p)]
-                values = ["" if math.isnan(e[m]) else repr(e[m]) for m, _ in TABLE_METRICS + [(SCORE, "")]]
-                w.writerow([trajectory, p, label(p), e["rows"]] + values + [ranks[p]])
-    print(f"\nWrote {out} (score = {score_name(metric)})")
+def compute(path: Path, columns: list[str], terms: list[str], keys: list[str], engine: str) -> tuple[dict, int]:
+    results = {}
+    if engine in ("pandas", "both"):
+        results["pandas"] = best_pandas(path, columns, terms, keys)
+    if engine in ("polars", "both"):
+        results["polars"] = best_polars(path, columns, terms, keys)
+    if engine == "both":
+        (a, xa), (b, xb) = results["pandas"], results["polars"]
+        problems = agree(a, b) + ([f"rows left out: {xa} vs {xb}"] if xa != xb else [])
+        if problems:
+            raise AnalysisError(f"pandas and polars disagree on {path}:\n  " + "\n  ".join(problems[:20]))
+    return next(iter(results.values()))
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        description="Compare the controller presets of a wmr results table (ISE/IAE/ITAE of x and y per trajectory).",
-    )
-    parser.add_argument(
-        "table",
-        nargs="?",
-        help=f"runs.parquet or the results folder holding it (default {DEFAULT_TABLE})",
-    )
-    parser.add_argument(
-        "--engine",
-        choices=["pandas", "polars", "both"],
-        default="both",
-        help="dataframe library computing the table; 'both' also checks that they agree (default both)",
-    )
-    parser.add_argument(
-        "--metric",
-        metavar="NAME",
-        help="rank the presets by this metric column instead of ise_x + ise_y (lower is better)",
-    )
-    parser.add_argument("--csv", metavar="OUT", type=Path, help="also write the comparison table to this CSV file")
+    parser = argparse.ArgumentParser(description="Best runs of a wmr results table, and what the sweep varied.")
+    parser.add_argument("table", nargs="?", help=f"runs.parquet or its results folder (default {DEFAULT_TABLE})")
+    parser.add_argument("--engine", choices=["pandas", "polars", "both"], default="both")
+    parser.add_argument("--metric", metavar="NAME", help="rank by this metric column instead of ise_x + ise_y")
+    parser.add_argument("--csv", metavar="OUT", type=Path, help="also write the best runs to this CSV file")
     args = parser.parse_args(argv)
-
     try:
         path = resolve_table(args.table)
-        columns = check_columns(path, args.metric)
-        results = {}
-        if args.engine in ("pandas", "both"):
-            results["pandas"] = compute_pandas(path, columns, args.metric)
-        if args.engine in ("polars", "both"):
-            results["polars"] = compute_polars(path, columns, args.metric)
-        if args.engine == "both":
-            (a, xa), (b, xb) = results["pandas"], results["polars"]
-            problems = compare(a, b)
-            if xa != xb:
-                problems.append(f"rows left out: pandas {xa} vs polars {xb}")
-            if problems:
-                raise AnalysisError(
-                    f"pandas and polars disagree on {path}:\n  " + "\n  ".join(problems[:20])
-                )
-            engines = f"pandas and polars (agree to {RTOL:g} relative)"
-        else:
-            engines = args.engine
-        result, excluded = next(iter(results.values()))
-        report(result, excluded, path, args.metric, engines)
+        names, swept = table_info(path)
+        terms = score_terms(args.metric)
+        needed = IDENTITY + ["index", "run_id", "status"] + [m for m, _ in TABLE_METRICS] + terms + swept
+        missing = [c for c in needed if c not in names]
+        if missing:
+            raise AnalysisError(f"{path} lacks column(s): {', '.join(missing)}; columns are {', '.join(names)}")
+        columns = list(dict.fromkeys(needed))
+        others = [c for c in swept if c not in IDENTITY]
+        best, excluded = compute(path, columns, terms, IDENTITY, args.engine)
+        basis = "ISE x + ISE y" if args.metric is None else args.metric
+        print(f"Results: {path}")
+        print(f"Swept: {', '.join(IDENTITY + others)}; {excluded} rows not ok (diverged, failed, timeout) left out")
+        print(f"Best run of each preset and trajectory by {basis} (whole runs; computed with {args.engine})")
+        header = ["trajectory", "preset", *[h for _, h in TABLE_METRICS], basis, *others, "run_id"]
+        rows = []
+        for key in sorted(best, key=lambda k: (k[0], best[k][SCORE])):
+            r = best[key]
+            rows.append([key[0], label(key[1]), *[fmt(r[m]) for m, _ in TABLE_METRICS], fmt(r[SCORE]),
+                         *[fmt(r[c]) for c in others], r["run_id"]])
+        widths = [max(len(str(x)) for x in col) for col in zip(header, *rows)]
+        print("  ".join(h.rjust(w) for h, w in zip(header, widths)))
+        for row in rows:
+            print("  ".join(str(x).rjust(w) for x, w in zip(row, widths)))
+        for param in others:
+            by_value, _ = compute(path, columns, terms, IDENTITY + [param], args.engine)
+            print(f"\nBest {basis} against {param} (per trajectory and preset):")
+            groups = sorted({k[:2] for k in by_value})
+            values = sorted({k[2] for k in by_value}, key=lambda v: (isinstance(v, str), v))
+            shown = values if len(values) <= 12 else values[:: max(1, len(values) // 12)]
+            print("  ".join([f"{param:>14}"] + [f"{t[:6]}/{label(p):>9}" for t, p in groups]))
+            for v in shown:
+                cells = [fmt(by_value[(t, p, v)][SCORE]) if (t, p, v) in by_value else "—" for t, p in groups]
+                print("  ".join([f"{fmt(v):>14}"] + [f"{c:>16}" for c in cells]))
+            if len(shown) < len(values):
+                print(f"  ({len(shown)} of {len(values)} values shown)")
         if args.csv:
-            write_csv(result, args.csv, args.metric)
+            args.csv.parent.mkdir(parents=True, exist_ok=True)
+            with args.csv.open("w", newline="") as f:
+                w = csv.writer(f)
+                w.writerow(header)
+                w.writerows(rows)
+            print(f"\nWrote {args.csv}")
     except AnalysisError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
