@@ -114,20 +114,28 @@ impl Default for ReachingParams {
 
 impl Parameters for ReachingParams {
     const FIELDS: &'static [Field<Self>] = &[
-        Field::vector("k", "", "switching gain K [v, ω] (constant, exponential)", CHANNELS, GAIN, |s| {
+        Field::vector("k", "m/s², rad/s²", "switching gain K [v, ω] (constant, exponential)", CHANNELS, GAIN, |s| {
             Slot::Vector(&mut s.k)
         }),
         Field::vector("q", "1/s", "proportional gain Q [v, ω] (exponential)", CHANNELS, GAIN, |s| {
             Slot::Vector(&mut s.q)
         }),
-        Field::vector("k1", "", "super-twisting gain K1 [v, ω]", CHANNELS, GAIN, |s| Slot::Vector(&mut s.k1)),
-        Field::vector("k2", "", "super-twisting gain K2 [v, ω]", CHANNELS, GAIN, |s| Slot::Vector(&mut s.k2)),
+        Field::vector("k1", "√m/s^1.5, √rad/s^1.5", "super-twisting gain K1 [v, ω]", CHANNELS, GAIN, |s| {
+            Slot::Vector(&mut s.k1)
+        }),
+        Field::vector("k2", "m/s³, rad/s³", "super-twisting gain K2 [v, ω]", CHANNELS, GAIN, |s| {
+            Slot::Vector(&mut s.k2)
+        }),
         Field::other("switching", "switching function: sigmoid (S-function) or sign", |s| {
             Slot::Choice(&mut s.switching)
         }),
-        Field::number("width", "", "S-function boundary width β", (positive, "a positive boundary width β"), |s| {
-            Slot::Real(&mut s.width)
-        }),
+        Field::number(
+            "width",
+            "m/s, rad/s",
+            "S-function boundary width β",
+            (positive, "a positive boundary width β"),
+            |s| Slot::Real(&mut s.width),
+        ),
     ];
 }
 

@@ -97,8 +97,8 @@ impl Parameters for SurfaceParams {
         ),
         Field::vector(
             "lambda",
-            "1/s",
-            "surface gain λ [v, ω]",
+            "1/s^(1−α)",
+            "surface gain λ [v, ω] (1/s for the integral surface)",
             CHANNELS,
             (positive, "a positive surface gain"),
             |s| Slot::Vector(&mut s.lambda),
