@@ -212,10 +212,10 @@ fn params() -> Result<ExitCode> {
 
 /// Every parameter with its default, unit and meaning, as `wmr params` prints it.
 pub fn describe_params() -> String {
-    let mut out = format!("{:<25} {:<15} {:<11} meaning\n", "path", "default", "unit");
+    let mut out = format!("{:<25} {:<15} {:<21} meaning\n", "path", "default", "unit");
     for p in parameters() {
         let default = p.default_value().to_string();
-        out += &format!("{:<25} {default:<15} {:<11} {}\n", p.path, p.unit, p.doc);
+        out += &format!("{:<25} {default:<15} {:<21} {}\n", p.path, p.unit, p.doc);
     }
     out
 }
