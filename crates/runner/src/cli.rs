@@ -26,6 +26,8 @@ pub enum Command {
     Plan(PlanArgs),
     /// List every scenario parameter with its default value.
     Params,
+    /// Show the best runs of a results table by a metric, optionally per group.
+    Best(BestArgs),
 }
 
 /// Arguments of `wmr run`.
@@ -91,4 +93,39 @@ pub struct PlanArgs {
     /// Refuse sweeps with more runs than this.
     #[arg(long, value_name = "N", default_value_t = wmr_runner::sweep::DEFAULT_MAX_RUNS)]
     pub max_runs: usize,
+}
+
+/// Output formats of the analysis commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// An aligned table for people.
+    Text,
+    /// JSON.
+    Json,
+    /// Comma-separated values with a header row.
+    Csv,
+}
+
+/// Arguments of `wmr best`.
+#[derive(Debug, Args)]
+pub struct BestArgs {
+    /// A results folder (results/NAME) or its runs.parquet.
+    pub results: PathBuf,
+    /// The metric to rank by (lower or higher is better, as the metric says).
+    #[arg(long, default_value = "ise_x_post")]
+    pub metric: String,
+    /// Runs shown per group.
+    #[arg(short, default_value_t = 5)]
+    pub k: usize,
+    /// Columns to group by, comma-separated (e.g. preset,trajectory or surface_alpha);
+    /// the best runs are shown per group.
+    #[arg(long, value_name = "COLS", value_delimiter = ',')]
+    pub group_by: Vec<String>,
+    /// Keep only rows where COL=V, COL!=V, COL<X, COL<=X, COL>X or COL>=X (repeatable;
+    /// all must hold). Only `status=ok` rows are ranked unless a filter names `status`.
+    #[arg(long = "where", value_name = "EXPR")]
+    pub filters: Vec<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    pub format: Format,
 }

@@ -28,6 +28,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Sweep(args) => sweep(args),
         Command::Plan(args) => plan(args),
         Command::Params => params(),
+        Command::Best(args) => crate::analysis::best(args),
     }
 }
 

@@ -32,6 +32,8 @@ pub mod execute;
 pub mod manifest;
 pub mod output;
 pub mod plan;
+pub mod query;
 pub mod scenario;
 pub mod simulation;
 pub mod sweep;
+pub mod table;

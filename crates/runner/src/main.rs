@@ -6,6 +6,7 @@
 //! an I/O error (nothing half-written is left behind); 130 interrupted (finished runs
 //! are kept).
 
+mod analysis;
 mod cli;
 mod commands;
 

@@ -1,0 +1,151 @@
+//! The analysis subcommands (`best`, …): each reads results tables through the
+//! library and prints.
+
+use std::fmt::Write as _;
+use std::process::ExitCode;
+
+use anyhow::Result;
+use serde_json::{Map, Value, json};
+use wmr_runner::query::{self, BestQuery, Filter};
+use wmr_runner::table::{Cell, ResultsTable, format_number};
+
+use crate::cli::{BestArgs, Format};
+
+fn warn_if_interrupted(table: &ResultsTable, what: &str) {
+    if let Some((rows, runs)) = table.interrupted() {
+        eprintln!(
+            "warning: {} is an interrupted sweep ({rows} of {runs} runs); resume it before trusting its {what}",
+            table.display_name()
+        );
+    }
+}
+
+/// Left-aligned text, right-aligned numbers, two spaces between columns.
+fn aligned(header: &[String], rows: &[Vec<String>], numeric: &[bool]) -> String {
+    let mut width: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
+    for r in rows {
+        for (w, c) in width.iter_mut().zip(r) {
+            *w = (*w).max(c.chars().count());
+        }
+    }
+    let mut out = String::new();
+    for line in std::iter::once(header).chain(rows.iter().map(Vec::as_slice)) {
+        let cells: Vec<String> = line
+            .iter()
+            .enumerate()
+            .map(|(k, c)| {
+                let pad = width[k] - c.chars().count();
+                if numeric[k] { format!("{}{c}", " ".repeat(pad)) } else { format!("{c}{}", " ".repeat(pad)) }
+            })
+            .collect();
+        let _ = writeln!(out, "{}", cells.join("  ").trim_end());
+    }
+    out
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_owned() }
+}
+
+fn csv_cell(c: &Cell) -> String {
+    match c {
+        Cell::Null => String::new(),
+        Cell::Float(x) => format!("{x:?}"),
+        other => csv_field(&other.to_string()),
+    }
+}
+
+/// `wmr best`.
+pub fn best(args: BestArgs) -> Result<ExitCode> {
+    let table = ResultsTable::open(&args.results)?;
+    let filters = args.filters.iter().map(|f| f.parse::<Filter>()).collect::<Result<Vec<_>, _>>()?;
+    let query = BestQuery { metric: args.metric, k: args.k, group_by: args.group_by, filters };
+    let result = query::best(&table, &query)?;
+    warn_if_interrupted(&table, "best values");
+    let shown = query::shown_columns(&table, &result.group_by);
+    let ex = result.excluded;
+    let footer =
+        format!("excluded: {} diverged, {} failed, {} without a value", ex.diverged, ex.failed, ex.without_value);
+    let ranked = result.groups.iter().flat_map(|g| &g.rows);
+    match args.format {
+        Format::Text => {
+            let mut header = vec!["rank".to_owned(), result.metric.clone()];
+            header.extend(shown.iter().cloned());
+            let mut numeric = vec![true, true];
+            numeric.extend(
+                shown.iter().map(|c| table.column(c).is_some_and(|c| c.kind() != wmr_runner::table::ColumnKind::Text)),
+            );
+            let rows: Vec<Vec<String>> = ranked
+                .map(|r| {
+                    let mut line = vec![r.rank.to_string(), format_number(r.value)];
+                    line.extend(
+                        shown.iter().map(|c| table.column(c).map_or(String::new(), |col| col.cell(r.row).to_string())),
+                    );
+                    line
+                })
+                .collect();
+            let groups = if result.group_by.is_empty() {
+                String::new()
+            } else {
+                format!(" per {} ({} groups)", result.group_by.join(", "), result.groups.len())
+            };
+            let mut conditions: Vec<String> = query.filters.iter().map(ToString::to_string).collect();
+            if !query.filters.iter().any(|f| f.column == "status") {
+                conditions.push("status=ok".into());
+            }
+            let mut out = format!(
+                "{}: best {} by {} ({} is better){groups}, where {}\n\n",
+                table.display_name(),
+                query.k,
+                result.metric,
+                result.direction.name(),
+                conditions.join(", ")
+            );
+            if rows.is_empty() {
+                out.push_str("no run has a value\n");
+            } else {
+                out.push_str(&aligned(&header, &rows, &numeric));
+            }
+            let _ = writeln!(out, "\n{footer}");
+            print!("{out}");
+        }
+        Format::Json => {
+            let rows: Vec<Value> = ranked
+                .map(|r| {
+                    let mut obj = Map::new();
+                    obj.insert("rank".into(), json!(r.rank));
+                    obj.insert(result.metric.clone(), Cell::Float(r.value).to_json());
+                    for c in &shown {
+                        obj.insert(c.clone(), table.column(c).map_or(Value::Null, |col| col.cell(r.row).to_json()));
+                    }
+                    Value::Object(obj)
+                })
+                .collect();
+            let out = json!({
+                "table": table.display_name(),
+                "metric": result.metric,
+                "direction": result.direction.name(),
+                "group_by": result.group_by,
+                "rows": rows,
+                "excluded": { "diverged": ex.diverged, "failed": ex.failed, "without_value": ex.without_value },
+            });
+            println!("{}", serde_json::to_string_pretty(&out)?);
+        }
+        Format::Csv => {
+            let mut out = String::new();
+            let mut header = vec!["rank".to_owned(), result.metric.clone()];
+            header.extend(shown.iter().cloned());
+            let _ = writeln!(out, "{}", header.iter().map(|h| csv_field(h)).collect::<Vec<_>>().join(","));
+            for r in ranked {
+                let mut line = vec![r.rank.to_string(), format!("{:?}", r.value)];
+                line.extend(
+                    shown.iter().map(|c| table.column(c).map_or(String::new(), |col| csv_cell(&col.cell(r.row)))),
+                );
+                let _ = writeln!(out, "{}", line.join(","));
+            }
+            print!("{out}");
+            eprintln!("{footer}");
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

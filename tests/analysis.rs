@@ -1,0 +1,324 @@
+//! The analysis commands on hand-made tables and on real sweeps: reading a table back,
+//! `best`, and (through the binary) their output and errors.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::{Value, json};
+use wmr_model::Metrics;
+use wmr_runner::output::{ParamColumn, ParamKind, ParamValue, ResultRow, ResultsWriter};
+use wmr_runner::query::{BestQuery, Excluded, Filter, QueryError, best};
+use wmr_runner::simulation::{RunRecord, Status};
+use wmr_runner::table::{Cell, Completeness, ResultsTable, TableError};
+
+fn wmr(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).output().expect("the binary runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("wmr-analysis-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// One hand-made row: preset, trajectory, α, status and `ise_x_post` (the other
+/// metrics follow from it).
+struct Made {
+    preset: &'static str,
+    trajectory: &'static str,
+    alpha: f64,
+    status: Status,
+    value: Option<f64>,
+}
+
+const fn made(preset: &'static str, trajectory: &'static str, alpha: f64, status: Status, value: Option<f64>) -> Made {
+    Made { preset, trajectory, alpha, status, value }
+}
+
+fn metrics(v: f64) -> Metrics {
+    Metrics { ise_x: 10.0 * v, ise_x_post: Some(v), recovery_time: None, pos_err_final: v.sqrt(), ..Metrics::default() }
+}
+
+/// Writes a results table of `rows` into `dir/runs.parquet` with a manifest whose spec
+/// text is `spec`; `status` goes into the `wmr.status` metadata if given.
+fn write_table(dir: &Path, spec: &str, rows: &[Made], runs: usize, status: Option<&str>) -> PathBuf {
+    let columns = vec![ParamColumn {
+        name: "surface_alpha".into(),
+        path: "surface.alpha".into(),
+        index: None,
+        kind: ParamKind::Float,
+    }];
+    let path = dir.join("runs.parquet");
+    let mut writer = ResultsWriter::create(&path, columns, HashMap::new()).unwrap();
+    for (i, r) in rows.iter().enumerate() {
+        let ok = r.status == Status::Ok;
+        writer
+            .push(ResultRow {
+                index: i as u64,
+                run_id: format!("{:016x}", 0xabc0 + i),
+                block: "main".into(),
+                replicate: 0,
+                preset: r.preset.into(),
+                trajectory: r.trajectory.into(),
+                params: vec![ParamValue::Float(Some(r.alpha))],
+                record: RunRecord {
+                    status: r.status,
+                    message: (!ok).then(|| "diverged at t = 1 s: position error".to_owned()),
+                    end_time: if ok { 8.0 } else { 1.0 },
+                    metrics: if ok { r.value.map(metrics).or(Some(Metrics::default())) } else { None },
+                    wall_time: 0.01,
+                },
+            })
+            .unwrap();
+    }
+    let count = |s: Status| rows.iter().filter(|r| r.status == s).count();
+    let manifest = json!({
+        "name": "made",
+        "spec_file": "sweeps/made.toml",
+        "spec_text": spec,
+        "runs": runs,
+        "rows": rows.len(),
+        "status_counts": { "ok": count(Status::Ok), "diverged": count(Status::Diverged), "failed": count(Status::Failed) },
+        "interrupted": rows.len() < runs,
+        "parameter_columns": [["surface_alpha", "surface.alpha"]],
+    });
+    let mut meta = vec![("wmr.manifest".to_owned(), manifest.to_string())];
+    if let Some(s) = status {
+        meta.push(("wmr.status".to_owned(), s.to_owned()));
+    }
+    writer.finish(&meta).unwrap();
+    path
+}
+
+use Status::{Diverged, Failed, Ok as Done};
+
+/// Ties (rows 1 and 2), a NaN (row 4), diverged and failed rows without values, and a
+/// null post-fault value (row 7).
+const ROWS: [Made; 10] = [
+    made("ismc", "circle", 0.0, Done, Some(3.0)),
+    made("fosmc-sta", "circle", 0.3, Done, Some(1.0)),
+    made("fosmc-sta", "circle", 0.5, Done, Some(1.0)),
+    made("fosmc-sta", "circle", 0.7, Done, Some(0.5)),
+    made("fosmc-sta", "circle", 0.9, Done, Some(f64::NAN)),
+    made("fosmc-sta", "circle", 0.95, Diverged, None),
+    made("ismc", "eight", 0.0, Done, Some(2.0)),
+    made("ismc", "eight", 0.0, Done, None),
+    made("fosmc-sta", "eight", 0.5, Done, Some(0.25)),
+    made("fosmc-sta", "eight", 0.95, Failed, None),
+];
+
+fn query(metric: &str, k: usize, group_by: &[&str], filters: &[&str]) -> BestQuery {
+    BestQuery {
+        metric: metric.into(),
+        k,
+        group_by: group_by.iter().map(|s| s.to_string()).collect(),
+        filters: filters.iter().map(|f| f.parse::<Filter>().unwrap()).collect(),
+    }
+}
+
+fn made_table(name: &str) -> (PathBuf, ResultsTable) {
+    let dir = temp_dir(name);
+    write_table(&dir, "name = \"made\"\n", &ROWS, ROWS.len(), None);
+    let table = ResultsTable::open(&dir).unwrap();
+    (dir, table)
+}
+
+#[test]
+fn a_table_reads_back_with_types_and_manifest() {
+    let (dir, table) = made_table("read");
+    assert_eq!(table.len(), 10);
+    assert_eq!(table.completeness, Completeness::Complete);
+    assert_eq!(table.manifest.parameter_columns, [("surface_alpha".to_owned(), "surface.alpha".to_owned())]);
+    assert_eq!(table.parameter_columns(), ["surface_alpha"]);
+    assert_eq!(table.uint("index").unwrap()[9], Some(9));
+    assert_eq!(table.text("preset").unwrap()[1].as_deref(), Some("fosmc-sta"));
+    assert_eq!(table.status(5), "diverged");
+    assert_eq!(table.float("ise_x_post").unwrap()[5], None);
+    assert!(table.float("ise_x_post").unwrap()[4].unwrap().is_nan());
+    assert_eq!(table.column("replicate").unwrap().cell(0), Cell::UInt(0));
+    // The file itself opens too.
+    assert_eq!(ResultsTable::open(&dir.join("runs.parquet")).unwrap().len(), 10);
+}
+
+#[test]
+fn tables_that_are_not_results_are_refused() {
+    let dir = temp_dir("notresults");
+    let err = ResultsTable::open(&dir).unwrap_err();
+    assert!(matches!(err, TableError::NoTable { .. }));
+    assert_eq!(err.to_string(), format!("{}: no runs.parquet in this folder", dir.display()));
+    assert!(matches!(ResultsTable::open(&dir.join("nope")), Err(TableError::NotFound { .. })));
+    let junk = dir.join("junk.parquet");
+    std::fs::write(&junk, "not parquet").unwrap();
+    let err = ResultsTable::open(&junk).unwrap_err().to_string();
+    assert!(err.starts_with(&format!("{}: not a Parquet file", junk.display())), "{err}");
+
+    // A trace is Parquet, but not a results table.
+    let trace = dir.join("trace.parquet");
+    let out = wmr(&["run", "--set", "solver.duration=0.1", "--trace", trace.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let err = ResultsTable::open(&trace).unwrap_err().to_string();
+    assert_eq!(
+        err,
+        format!(
+            "{}: not a wmr results table (missing columns: index, run_id, block, preset, trajectory, status)",
+            trace.display()
+        )
+    );
+}
+
+#[test]
+fn interruption_comes_from_the_status_metadata() {
+    let dir = temp_dir("interrupted");
+    write_table(&dir, "x", &ROWS[..4], 10, Some("interrupted"));
+    let table = ResultsTable::open(&dir).unwrap();
+    assert_eq!(table.completeness, Completeness::Interrupted { rows: 4, runs: 10 });
+    write_table(&dir, "x", &ROWS[..4], 4, Some("complete"));
+    assert_eq!(ResultsTable::open(&dir).unwrap().completeness, Completeness::Complete);
+    write_table(&dir, "x", &ROWS[..4], 4, None);
+    assert_eq!(ResultsTable::open(&dir).unwrap().completeness, Completeness::Complete);
+    write_table(&dir, "x", &ROWS[..4], 4, Some("half"));
+    let err = ResultsTable::open(&dir).unwrap_err().to_string();
+    assert!(err.ends_with("metadata `wmr.status` = \"half\": expected `complete` or `interrupted`"), "{err}");
+
+    write_table(&dir, "x", &ROWS[..4], 10, Some("interrupted"));
+    let out = wmr(&["best", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains(&format!(
+            "warning: {} is an interrupted sweep (4 of 10 runs); resume it before trusting its best values",
+            dir.display()
+        )),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn best_ranks_ties_by_index_and_never_ranks_nan_or_nulls() {
+    let (_dir, table) = made_table("best");
+    let result = best(&table, &query("ise_x_post", 10, &[], &[])).unwrap();
+    assert_eq!(result.groups.len(), 1);
+    let order: Vec<u64> = result.groups[0].rows.iter().map(|r| r.index).collect();
+    assert_eq!(order, [8, 3, 1, 2, 6, 0], "ties (1, 2) by index; NaN (4) and null (7) never ranked");
+    let ranks: Vec<usize> = result.groups[0].rows.iter().map(|r| r.rank).collect();
+    assert_eq!(ranks, [1, 2, 3, 4, 5, 6]);
+    assert_eq!(result.excluded, Excluded { diverged: 1, failed: 1, without_value: 2 });
+
+    let top2 = best(&table, &query("ise_x_post", 2, &[], &[])).unwrap();
+    assert_eq!(top2.groups[0].rows.iter().map(|r| r.index).collect::<Vec<_>>(), [8, 3]);
+    assert_eq!(top2.groups[0].candidates, 6);
+}
+
+#[test]
+fn best_groups_and_filters() {
+    let (_dir, table) = made_table("group");
+    let result = best(&table, &query("ise_x_post", 1, &["preset", "trajectory"], &[])).unwrap();
+    let got: Vec<(Vec<Cell>, u64)> = result.groups.iter().map(|g| (g.key.clone(), g.rows[0].index)).collect();
+    let key = |p: &str, t: &str| vec![Cell::Text(p.into()), Cell::Text(t.into())];
+    assert_eq!(
+        got,
+        [
+            (key("ismc", "circle"), 0),
+            (key("fosmc-sta", "circle"), 3),
+            (key("ismc", "eight"), 6),
+            (key("fosmc-sta", "eight"), 8)
+        ]
+    );
+    // Grouping by a swept parameter.
+    let by_alpha = best(&table, &query("ise_x_post", 5, &["surface_alpha"], &[])).unwrap();
+    let keys: Vec<Cell> = by_alpha.groups.iter().map(|g| g.key[0].clone()).collect();
+    assert_eq!(keys, [Cell::Float(0.0), Cell::Float(0.3), Cell::Float(0.5), Cell::Float(0.7)]);
+    assert_eq!(by_alpha.groups[2].rows.iter().map(|r| r.index).collect::<Vec<_>>(), [8, 2]);
+
+    let filtered =
+        best(&table, &query("ise_x_post", 10, &[], &["surface_alpha>=0.5", "trajectory=circle", "preset!=ismc"]))
+            .unwrap();
+    assert_eq!(filtered.groups[0].rows.iter().map(|r| r.index).collect::<Vec<_>>(), [3, 2]);
+    assert_eq!(filtered.excluded, Excluded { diverged: 1, failed: 0, without_value: 1 });
+    let lt = best(&table, &query("ise_x_post", 10, &[], &["surface_alpha<0.5", "surface_alpha<=0.3"])).unwrap();
+    assert_eq!(lt.groups[0].rows.iter().map(|r| r.index).collect::<Vec<_>>(), [1, 6, 0]);
+    let gt = best(&table, &query("ise_x_post", 10, &[], &["surface_alpha>0.5"])).unwrap();
+    assert_eq!(gt.groups[0].rows.iter().map(|r| r.index).collect::<Vec<_>>(), [3]);
+
+    // An explicit status filter replaces the default: diverged rows have no value.
+    let diverged = best(&table, &query("ise_x_post", 10, &[], &["status=diverged"])).unwrap();
+    assert!(diverged.groups.is_empty());
+    assert_eq!(diverged.excluded, Excluded { diverged: 0, failed: 0, without_value: 1 });
+    let any = best(&table, &query("ise_x", 10, &[], &["status!=failed"])).unwrap();
+    assert_eq!(any.groups[0].rows.len(), 7, "ise_x exists for every ok row, NaN for row 4");
+    assert_eq!(any.excluded.without_value, 2);
+}
+
+#[test]
+fn best_refuses_unknown_names_and_mistyped_filters() {
+    let (_dir, table) = made_table("errors");
+    let err = best(&table, &query("ise_z", 1, &[], &[])).unwrap_err();
+    assert!(matches!(err, QueryError::UnknownMetric { .. }));
+    assert!(err.to_string().starts_with("unknown metric `ise_z`; metrics: ise_x, iae_x, itae_x, "), "{err}");
+    let err = best(&table, &query("ise_x", 1, &[], &["alpha=0.5"])).unwrap_err().to_string();
+    assert!(err.starts_with("--where \"alpha=0.5\": unknown column `alpha`; columns: index, run_id, block,"), "{err}");
+    assert!(err.contains("surface_alpha"), "{err}");
+    let err = best(&table, &query("ise_x", 1, &["alpha"], &[])).unwrap_err().to_string();
+    assert!(err.starts_with("--group-by: unknown column `alpha`"), "{err}");
+    let err = best(&table, &query("ise_x", 1, &[], &["preset<ismc"])).unwrap_err().to_string();
+    assert_eq!(err, "--where \"preset<ismc\": column `preset` holds text; expected = or !=");
+    let err = best(&table, &query("ise_x", 1, &[], &["surface_alpha=high"])).unwrap_err().to_string();
+    assert_eq!(
+        err,
+        "--where \"surface_alpha=high\": column `surface_alpha` holds numbers; expected a number after the operator"
+    );
+    assert_eq!(best(&table, &query("ise_x", 0, &[], &[])).unwrap_err(), QueryError::ZeroK);
+}
+
+#[test]
+fn best_prints_text_json_and_csv() {
+    let (dir, _table) = made_table("bestcli");
+    let d = dir.to_str().unwrap();
+    let out = wmr(&["best", d, "-k", "2", "--group-by", "trajectory"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    let lines: Vec<&str> = text.lines().collect();
+    assert!(lines[0].contains("best 2 by ise_x_post (lower is better) per trajectory (2 groups), where status=ok"));
+    let header: Vec<&str> = lines[2].split_whitespace().collect();
+    assert_eq!(header, ["rank", "ise_x_post", "trajectory", "surface_alpha", "preset", "index", "run_id"]);
+    let first: Vec<&str> = lines[3].split_whitespace().collect();
+    assert_eq!(first, ["1", "0.5", "circle", "0.7", "fosmc-sta", "3", "000000000000abc3"]);
+    assert_eq!(lines.len(), 3 + 4 + 2, "{text}");
+    assert_eq!(*lines.last().unwrap(), "excluded: 1 diverged, 1 failed, 2 without a value");
+
+    let out = wmr(&["best", d, "--format", "json", "--metric", "pos_err_final", "-k", "1"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let json: Value = serde_json::from_str(&stdout(&out)).unwrap();
+    assert_eq!(json["direction"], "lower");
+    assert_eq!(json["rows"][0]["index"], 7);
+    assert_eq!(json["rows"][0]["pos_err_final"], 0.0);
+    assert_eq!(json["excluded"]["without_value"], 1, "row 7 has pos_err_final = 0, only the NaN row lacks one");
+
+    let out = wmr(&["best", d, "--format", "csv", "-k", "3", "--where", "preset=fosmc-sta"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(
+        stdout(&out),
+        "rank,ise_x_post,surface_alpha,preset,trajectory,index,run_id\n\
+         1,0.25,0.5,fosmc-sta,eight,8,000000000000abc8\n\
+         2,0.5,0.7,fosmc-sta,circle,3,000000000000abc3\n\
+         3,1.0,0.3,fosmc-sta,circle,1,000000000000abc1\n"
+    );
+
+    let out = wmr(&["best", d, "--metric", "ise_z"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).starts_with("wmr: unknown metric `ise_z`; metrics: ise_x, iae_x,"), "{}", stderr(&out));
+    assert!(stdout(&out).is_empty());
+    let out = wmr(&["best", d, "--where", "surface_alpha~1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--where \"surface_alpha~1\": expected COLUMN=VALUE"), "{}", stderr(&out));
+}
