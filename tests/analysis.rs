@@ -322,3 +322,145 @@ fn best_prints_text_json_and_csv() {
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("--where \"surface_alpha~1\": expected COLUMN=VALUE"), "{}", stderr(&out));
 }
+
+/// Writes a table of `rows` (spec text `spec`) into a fresh folder `name`.
+fn table_dir(name: &str, spec: &str, rows: &[Made]) -> PathBuf {
+    let dir = temp_dir(name);
+    write_table(&dir, spec, rows, rows.len(), None);
+    dir
+}
+
+fn with_value(index: usize, value: Option<f64>, status: Status) -> Vec<Made> {
+    let mut rows: Vec<Made> = ROWS.iter().map(|r| made(r.preset, r.trajectory, r.alpha, r.status, r.value)).collect();
+    rows[index].value = value;
+    rows[index].status = status;
+    rows
+}
+
+#[test]
+fn check_passes_on_its_own_update_and_fails_on_a_worse_result() {
+    let base_dir = table_dir("check-base", "name = \"made\"\n", &ROWS);
+    let file = base_dir.join("baseline.toml");
+    let (b, f) = (base_dir.to_str().unwrap(), file.to_str().unwrap());
+    let out = wmr(&["check", b, "--baseline", f, "--update"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stdout(&out).contains("4 groups by preset, trajectory, 100 metric values"), "{}", stdout(&out));
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert!(text.contains("key = { preset = \"fosmc-sta\", trajectory = \"circle\" }\nmax_diverged = 1\n"), "{text}");
+    assert!(text.contains("ise_x_post = { best = 0.5, direction = \"lower\" }"), "{text}");
+    assert!(text.contains("ise_y_post = { no_value = true, direction = \"lower\" }"), "{text}");
+
+    let out = wmr(&["check", b, "--baseline", f]);
+    assert_eq!(out.status.code(), Some(0), "{}{}", stdout(&out), stderr(&out));
+    assert!(stdout(&out).ends_with("check passed: 0 regressions, 0 improvement(s)\n"), "{}", stdout(&out));
+
+    // Row 3 holds the best ise_x_post of fosmc-sta on the circle: make it worse.
+    let worse = table_dir("check-worse", "name = \"made\"\n", &with_value(3, Some(0.6), Done));
+    let out = wmr(&["check", worse.to_str().unwrap(), "--baseline", f]);
+    assert_eq!(out.status.code(), Some(1), "{}{}", stdout(&out), stderr(&out));
+    let text = stdout(&out);
+    let line = text.lines().find(|l| l.contains("ise_x_post")).unwrap_or_else(|| panic!("{text}"));
+    let cells: Vec<&str> = line.split_whitespace().collect();
+    assert_eq!(
+        cells,
+        ["regression", "preset=fosmc-sta,", "trajectory=circle", "ise_x_post", "0.5", "0.6", "+20.000%", "5.00001e-7"]
+    );
+    assert!(text.ends_with("check failed: 3 regression(s), 0 improvement(s)\n"), "{text}");
+
+    // Better beyond tolerance is an improvement, not a failure.
+    let better = table_dir("check-better", "name = \"made\"\n", &with_value(3, Some(0.4), Done));
+    let out = wmr(&["check", better.to_str().unwrap(), "--baseline", f]);
+    assert_eq!(out.status.code(), Some(0), "{}", stdout(&out));
+    assert!(stdout(&out).contains("improvement  preset=fosmc-sta, trajectory=circle  ise_x_post"), "{}", stdout(&out));
+    assert!(stdout(&out).contains("check passed: 0 regressions, 3 improvement(s) (--update records them)"));
+
+    // Within tolerance: a change in the last digits passes.
+    let close = table_dir("check-close", "name = \"made\"\n", &with_value(3, Some(0.5 * (1.0 + 1e-9)), Done));
+    let out = wmr(&["check", close.to_str().unwrap(), "--baseline", f]);
+    assert_eq!(out.status.code(), Some(0), "{}", stdout(&out));
+    assert!(stdout(&out).contains("0 improvement(s)"), "{}", stdout(&out));
+
+    // Loosened tolerances in the file survive --update and let the worse result pass.
+    let loose = text_replace(
+        &file,
+        "ise_x_post = { best = 0.5, direction = \"lower\" }",
+        "ise_x_post = { best = 0.5, direction = \"lower\", rtol = 0.5 }",
+    );
+    std::fs::write(&file, loose).unwrap();
+    let out = wmr(&["check", b, "--baseline", f, "--update"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert!(text.contains("ise_x_post = { best = 0.5, direction = \"lower\", rtol = 0.5 }"), "{text}");
+    let out = wmr(&["check", worse.to_str().unwrap(), "--baseline", f]);
+    assert!(stdout(&out).ends_with("check failed: 2 regression(s), 0 improvement(s)\n"), "{}", stdout(&out));
+}
+
+fn text_replace(path: &Path, from: &str, to: &str) -> String {
+    let text = std::fs::read_to_string(path).unwrap();
+    assert!(text.contains(from), "{text}");
+    text.replace(from, to)
+}
+
+#[test]
+fn check_fails_on_missing_groups_more_divergence_and_refuses_another_spec() {
+    let base_dir = table_dir("check2-base", "name = \"made\"\n", &ROWS);
+    let file = base_dir.join("baseline.toml");
+    let f = file.to_str().unwrap();
+    assert!(wmr(&["check", base_dir.to_str().unwrap(), "--baseline", f, "--update"]).status.success());
+    let before = std::fs::read_to_string(&file).unwrap();
+
+    // Without the fosmc-sta runs on the eight: the group is missing and the count differs.
+    let fewer: Vec<Made> = with_value(0, Some(3.0), Done).into_iter().take(8).collect();
+    let dir = table_dir("check2-missing", "name = \"made\"\n", &fewer);
+    let out = wmr(&["check", dir.to_str().unwrap(), "--baseline", f]);
+    assert_eq!(out.status.code(), Some(1));
+    let text = stdout(&out);
+    let table_line: Vec<&str> = text.lines().find(|l| l.contains("(table)")).unwrap().split_whitespace().collect();
+    assert_eq!(table_line, ["regression", "(table)", "runs", "10", "8"]);
+    let group_line: Vec<&str> =
+        text.lines().find(|l| l.contains("trajectory=eight  group")).unwrap().split_whitespace().collect();
+    assert_eq!(group_line, ["regression", "preset=fosmc-sta,", "trajectory=eight", "group", "present", "missing"]);
+
+    // One more diverged run in a group than the baseline allows.
+    let dir = table_dir("check2-diverged", "name = \"made\"\n", &with_value(6, None, Diverged));
+    let out = wmr(&["check", dir.to_str().unwrap(), "--baseline", f]);
+    assert_eq!(out.status.code(), Some(1));
+    let text = stdout(&out);
+    let line: Vec<&str> = text.lines().find(|l| l.contains(" diverged ")).unwrap().split_whitespace().collect();
+    assert_eq!(line, ["regression", "preset=ismc,", "trajectory=eight", "diverged", "≤", "0", "1"]);
+    let line: Vec<&str> = text.lines().find(|l| l.contains(" ise_x_post ")).unwrap().split_whitespace().collect();
+    assert_eq!(line, ["regression", "preset=ismc,", "trajectory=eight", "ise_x_post", "2", "no", "value"]);
+
+    // Another spec is refused (exit 2, nothing written), unless allowed.
+    let other = table_dir("check2-other", "name = \"other\"\n", &ROWS);
+    let out = wmr(&["check", other.to_str().unwrap(), "--baseline", f]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(
+        err.starts_with(&format!("wmr: {}: made from another sweep spec than {f} (spec sha256 ", other.display())),
+        "{err}"
+    );
+    assert!(err.trim_end().ends_with("; pass --allow-other-spec to check anyway"), "{err}");
+    assert!(stdout(&out).is_empty());
+    let out = wmr(&["check", other.to_str().unwrap(), "--baseline", f, "--allow-other-spec"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stdout(&out));
+    assert!(stdout(&out).contains("note: the results come from another sweep spec"), "{}", stdout(&out));
+
+    // A baseline from an interrupted sweep is refused and the file left alone.
+    let dir = temp_dir("check2-interrupted");
+    write_table(&dir, "name = \"made\"\n", &ROWS[..4], 10, Some("interrupted"));
+    let out = wmr(&["check", dir.to_str().unwrap(), "--baseline", f, "--update"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("an interrupted sweep (4 of 10 runs); resume it before making a baseline"),
+        "{}",
+        stderr(&out)
+    );
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), before);
+
+    // A broken baseline names the key.
+    std::fs::write(&file, before.replacen("rtol = 1e-6", "rtol = \"tight\"", 1)).unwrap();
+    let out = wmr(&["check", base_dir.to_str().unwrap(), "--baseline", f]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(stderr(&out), format!("wmr: {f}: key `defaults.rtol`: expected a number\n"));
+}

@@ -6,10 +6,11 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use serde_json::{Map, Value, json};
+use wmr_runner::baseline::{self, Baseline, CheckReport, FindingKind};
 use wmr_runner::query::{self, BestQuery, Filter};
 use wmr_runner::table::{Cell, ResultsTable, format_number};
 
-use crate::cli::{BestArgs, Format};
+use crate::cli::{BestArgs, CheckArgs, Format};
 
 fn warn_if_interrupted(table: &ResultsTable, what: &str) {
     if let Some((rows, runs)) = table.interrupted() {
@@ -148,4 +149,103 @@ pub fn best(args: BestArgs) -> Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn print_findings(report: &CheckReport) -> String {
+    let header: Vec<String> =
+        ["", "group", "metric", "baseline", "result", "change", "allowed"].iter().map(|s| s.to_string()).collect();
+    let rows: Vec<Vec<String>> = report
+        .findings
+        .iter()
+        .map(|f| {
+            vec![
+                f.kind.name().to_owned(),
+                if f.group.is_empty() { "(table)".to_owned() } else { f.group.clone() },
+                f.what.clone(),
+                f.baseline.clone(),
+                f.result.clone(),
+                f.change.map_or(String::new(), |c| format!("{:+.3}%", 100.0 * c)),
+                f.allowed.map_or(String::new(), format_number),
+            ]
+        })
+        .collect();
+    if rows.is_empty() {
+        String::new()
+    } else {
+        aligned(&header, &rows, &[false, false, false, true, true, true, true])
+    }
+}
+
+/// `wmr check`.
+pub fn check(args: CheckArgs) -> Result<ExitCode> {
+    let table = ResultsTable::open(&args.results)?;
+    warn_if_interrupted(&table, "best values");
+    if args.update {
+        let previous = if args.baseline.exists() { Some(Baseline::load(&args.baseline)?) } else { None };
+        let group_by = if !args.group_by.is_empty() {
+            args.group_by.clone()
+        } else if let Some(p) = &previous {
+            p.group_by.clone()
+        } else {
+            baseline::DEFAULT_GROUP_BY.iter().map(|s| s.to_string()).collect()
+        };
+        let fresh = Baseline::from_results(&table, &group_by, previous.as_ref())?;
+        let mut out = String::new();
+        if let Some(p) = &previous {
+            if baseline::same_spec(&table, p) && p.group_by == group_by {
+                let report = baseline::check(&table, p, &args.baseline, true)?;
+                let _ = write!(out, "{}", print_findings(&report));
+                let _ = writeln!(
+                    out,
+                    "{} regression(s) and {} improvement(s) against the old baseline",
+                    report.count(FindingKind::Regression),
+                    report.count(FindingKind::Improvement)
+                );
+            } else {
+                let _ = writeln!(out, "the old baseline was made from another sweep spec or grouping; replacing it");
+            }
+        }
+        baseline::write_atomically(&args.baseline, &fresh.to_toml())?;
+        let metrics = fresh.groups.iter().map(|g| g.metrics.len()).sum::<usize>();
+        let _ = writeln!(
+            out,
+            "wrote {}: {} groups by {}, {metrics} metric values, from {} ({} runs)",
+            args.baseline.display(),
+            fresh.groups.len(),
+            group_by.join(", "),
+            table.display_name(),
+            fresh.runs
+        );
+        print!("{out}");
+        return Ok(ExitCode::SUCCESS);
+    }
+    let base = Baseline::load(&args.baseline)?;
+    let report = baseline::check(&table, &base, &args.baseline, args.allow_other_spec)?;
+    let mut out = format!(
+        "{} against {}: {} groups, {} metric values\n",
+        table.display_name(),
+        args.baseline.display(),
+        report.groups,
+        report.metrics
+    );
+    if !baseline::same_spec(&table, &base) {
+        out.push_str("note: the results come from another sweep spec than the baseline (--allow-other-spec)\n");
+    }
+    let findings = print_findings(&report);
+    if !findings.is_empty() {
+        out.push('\n');
+        out.push_str(&findings);
+        out.push('\n');
+    }
+    let (regressions, improvements, new) =
+        (report.count(FindingKind::Regression), report.count(FindingKind::Improvement), report.count(FindingKind::New));
+    let extra = if new > 0 { format!(", {new} group(s) not in the baseline") } else { String::new() };
+    if report.passed() {
+        let hint = if improvements + new > 0 { " (--update records them)" } else { "" };
+        let _ = writeln!(out, "check passed: 0 regressions, {improvements} improvement(s){extra}{hint}");
+    } else {
+        let _ = writeln!(out, "check failed: {regressions} regression(s), {improvements} improvement(s){extra}");
+    }
+    print!("{out}");
+    Ok(if report.passed() { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }

@@ -28,6 +28,9 @@ pub enum Command {
     Params,
     /// Show the best runs of a results table by a metric, optionally per group.
     Best(BestArgs),
+    /// Compare the best values of a results table with a baseline file; exit 1 on a
+    /// regression.
+    Check(CheckArgs),
 }
 
 /// Arguments of `wmr run`.
@@ -128,4 +131,25 @@ pub struct BestArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
+}
+
+/// Arguments of `wmr check`.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// A results folder (results/NAME) or its runs.parquet.
+    pub results: PathBuf,
+    /// The baseline file (TOML; format in docs/baseline.md).
+    #[arg(long, value_name = "FILE")]
+    pub baseline: PathBuf,
+    /// Write the baseline from the results instead of checking (keeps the tolerances
+    /// already in the file).
+    #[arg(long)]
+    pub update: bool,
+    /// Columns to group by when --update creates a new baseline [default: the file's,
+    /// or preset,trajectory].
+    #[arg(long, value_name = "COLS", value_delimiter = ',', requires = "update")]
+    pub group_by: Vec<String>,
+    /// Check a table made from a different sweep file than the baseline.
+    #[arg(long)]
+    pub allow_other_spec: bool,
 }

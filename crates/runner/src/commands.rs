@@ -29,6 +29,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Plan(args) => plan(args),
         Command::Params => params(),
         Command::Best(args) => crate::analysis::best(args),
+        Command::Check(args) => crate::analysis::check(args),
     }
 }
 

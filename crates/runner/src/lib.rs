@@ -28,6 +28,7 @@
 //! assert!(record.metrics.unwrap().ise_x > 0.0);
 //! ```
 
+pub mod baseline;
 pub mod execute;
 pub mod manifest;
 pub mod output;
