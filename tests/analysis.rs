@@ -464,3 +464,62 @@ fn check_fails_on_missing_groups_more_divergence_and_refuses_another_spec() {
     assert_eq!(out.status.code(), Some(2));
     assert_eq!(stderr(&out), format!("wmr: {f}: key `defaults.rtol`: expected a number\n"));
 }
+
+#[test]
+fn compare_finds_a_planted_difference() {
+    use wmr_runner::compare::{CompareError, Join, compare};
+    let a_dir = table_dir("cmp-a", "name = \"made\"\n", &ROWS);
+    // Row 3 changes by 1e-9 relative, row 8 by 10 %, row 0 diverges, and B has an extra run.
+    let mut rows = with_value(3, Some(0.5 * (1.0 + 1e-9)), Done);
+    rows[8].value = Some(0.275);
+    rows[0].status = Diverged;
+    rows.push(made("ismc", "circle", 0.0, Done, Some(1.0)));
+    let b_dir = table_dir("cmp-b", "name = \"made\"\n", &rows);
+    let (a, b) = (ResultsTable::open(&a_dir).unwrap(), ResultsTable::open(&b_dir).unwrap());
+    let c = compare(&a, &b, Join::RunIdAndIndex, false).unwrap();
+    assert_eq!(c.matched, 10);
+    assert_eq!((c.only_a.len(), c.only_b.len()), (0, 1));
+    assert_eq!(c.only_b[0].index, 10);
+    assert_eq!(c.status_changes.len(), 1);
+    assert_eq!(
+        (c.status_changes[0].run.index, c.status_changes[0].a.as_str(), c.status_changes[0].b.as_str()),
+        (0, "ok", "diverged")
+    );
+    assert_eq!(c.differing_runs, 2);
+    let ise = c.metrics.iter().find(|m| m.metric == "ise_x_post").unwrap();
+    assert_eq!(ise.differing, 2);
+    assert_eq!(ise.at.as_ref().unwrap().index, 8);
+    assert!((ise.max_rel - 0.025 / 0.275).abs() < 1e-12, "{}", ise.max_rel);
+    assert_eq!(ise.values, Some((Some(0.25), Some(0.275))));
+    let effort = c.metrics.iter().find(|m| m.metric == "effort").unwrap();
+    assert_eq!((effort.differing, effort.max_rel), (0, 0.0));
+
+    // Joined on the index alone, every run of A has a partner.
+    assert_eq!(compare(&a, &b, Join::Index, false).unwrap().matched, 10);
+
+    let out = wmr(&["compare", a_dir.to_str().unwrap(), b_dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(text.contains("joined on run_id and index: 10 runs in both, 0 only in A, 1 only in B"), "{text}");
+    assert!(text.contains("status changed: 1\n  #0 000000000000abc0 (ismc, circle): ok -> diverged\n"), "{text}");
+    assert!(text.contains("runs with a metric differing: 2 of 9"), "{text}");
+    let line: Vec<&str> = text.lines().find(|l| l.starts_with("ise_x_post ")).unwrap().split_whitespace().collect();
+    assert_eq!(
+        line,
+        ["ise_x_post", "9.091e-2", "2", "0.25", "0.275", "#8", "000000000000abc8", "(fosmc-sta,", "eight)"]
+    );
+
+    // Tables of different specs are refused unless allowed.
+    let other = table_dir("cmp-other", "name = \"other\"\n", &ROWS);
+    let o = ResultsTable::open(&other).unwrap();
+    assert!(matches!(compare(&a, &o, Join::RunIdAndIndex, false), Err(CompareError::OtherSpec { .. })));
+    let c = compare(&a, &o, Join::Index, true).unwrap();
+    assert!(!c.same_spec && c.differing_runs == 0 && c.matched == 10);
+    let out = wmr(&["compare", a_dir.to_str().unwrap(), other.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("come from different sweep specs (spec sha256 "), "{}", stderr(&out));
+    let out = wmr(&["compare", a_dir.to_str().unwrap(), b_dir.to_str().unwrap(), "--format", "json"]);
+    let json: Value = serde_json::from_str(&stdout(&out)).unwrap();
+    assert_eq!(json["only_b"][0]["index"], 10);
+    assert_eq!(json["status_changes"][0]["b"], "diverged");
+}

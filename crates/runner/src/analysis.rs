@@ -4,13 +4,14 @@
 use std::fmt::Write as _;
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use serde_json::{Map, Value, json};
 use wmr_runner::baseline::{self, Baseline, CheckReport, FindingKind};
+use wmr_runner::compare::{self, Join, RunRef};
 use wmr_runner::query::{self, BestQuery, Filter};
 use wmr_runner::table::{Cell, ResultsTable, format_number};
 
-use crate::cli::{BestArgs, CheckArgs, Format};
+use crate::cli::{BestArgs, CheckArgs, CompareArgs, Format, JoinArg};
 
 fn warn_if_interrupted(table: &ResultsTable, what: &str) {
     if let Some((rows, runs)) = table.interrupted() {
@@ -248,4 +249,132 @@ pub fn check(args: CheckArgs) -> Result<ExitCode> {
     }
     print!("{out}");
     Ok(if report.passed() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+fn run_ref(r: &RunRef) -> String {
+    format!("#{} {} ({}, {})", r.index, r.run_id, r.preset, r.trajectory)
+}
+
+fn run_json(r: &RunRef) -> Value {
+    json!({ "index": r.index, "run_id": r.run_id, "preset": r.preset, "trajectory": r.trajectory })
+}
+
+/// How many runs of a list are printed.
+const SHOWN_RUNS: usize = 5;
+
+fn some_runs(runs: &[String]) -> String {
+    let more = runs.len().saturating_sub(SHOWN_RUNS);
+    let mut s = runs.iter().take(SHOWN_RUNS).cloned().collect::<Vec<_>>().join("; ");
+    if more > 0 {
+        let _ = write!(s, "; and {more} more");
+    }
+    s
+}
+
+/// `wmr compare`.
+pub fn compare(args: CompareArgs) -> Result<ExitCode> {
+    let a = ResultsTable::open(&args.a)?;
+    let b = ResultsTable::open(&args.b)?;
+    let join = match args.join {
+        JoinArg::Both => Join::RunIdAndIndex,
+        JoinArg::RunId => Join::RunId,
+        JoinArg::Index => Join::Index,
+    };
+    let c = compare::compare(&a, &b, join, args.allow_other_spec)?;
+    match args.format {
+        Format::Json => {
+            let metrics: Vec<Value> = c
+                .metrics
+                .iter()
+                .map(|m| {
+                    json!({
+                        "metric": m.metric,
+                        "max_rel": Cell::Float(m.max_rel).to_json(),
+                        "differing": m.differing,
+                        "at": m.at.as_ref().map(run_json),
+                        "a": m.values.and_then(|v| v.0),
+                        "b": m.values.and_then(|v| v.1),
+                    })
+                })
+                .collect();
+            let out = json!({
+                "a": a.display_name(),
+                "b": b.display_name(),
+                "join": c.join.describe(),
+                "same_spec": c.same_spec,
+                "matched": c.matched,
+                "differing_runs": c.differing_runs,
+                "metrics": metrics,
+                "status_changes": c.status_changes.iter().map(|s| json!({"run": run_json(&s.run), "a": s.a, "b": s.b})).collect::<Vec<_>>(),
+                "only_a": c.only_a.iter().map(run_json).collect::<Vec<_>>(),
+                "only_b": c.only_b.iter().map(run_json).collect::<Vec<_>>(),
+            });
+            println!("{}", serde_json::to_string_pretty(&out)?);
+        }
+        Format::Csv => bail!("--format csv: compare prints text or json"),
+        Format::Text => {
+            let mut out = String::new();
+            let _ =
+                writeln!(out, "A: {} ({} rows)\nB: {} ({} rows)", a.display_name(), a.len(), b.display_name(), b.len());
+            if !c.same_spec {
+                let _ = writeln!(out, "note: the tables come from different sweep specs (--allow-other-spec)");
+            }
+            let _ = writeln!(
+                out,
+                "joined on {}: {} runs in both, {} only in A, {} only in B",
+                c.join.describe(),
+                c.matched,
+                c.only_a.len(),
+                c.only_b.len()
+            );
+            let list = |runs: &[RunRef]| some_runs(&runs.iter().map(run_ref).collect::<Vec<_>>());
+            if !c.only_a.is_empty() {
+                let _ = writeln!(out, "  only in A: {}", list(&c.only_a));
+            }
+            if !c.only_b.is_empty() {
+                let _ = writeln!(out, "  only in B: {}", list(&c.only_b));
+            }
+            let _ = writeln!(out, "status changed: {}", c.status_changes.len());
+            if !c.status_changes.is_empty() {
+                let shown: Vec<String> =
+                    c.status_changes.iter().map(|s| format!("{}: {} -> {}", run_ref(&s.run), s.a, s.b)).collect();
+                let _ = writeln!(out, "  {}", some_runs(&shown));
+            }
+            let _ = writeln!(
+                out,
+                "runs with a metric differing: {} of {}",
+                c.differing_runs,
+                c.matched - c.status_changes.len()
+            );
+            let differing: Vec<_> = c.metrics.iter().filter(|m| m.differing > 0).collect();
+            if !differing.is_empty() {
+                let header: Vec<String> = ["metric", "max rel diff", "runs differing", "A", "B", "at run"]
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect();
+                let shown = |v: Option<f64>| v.map_or("—".to_owned(), format_number);
+                let rows: Vec<Vec<String>> = differing
+                    .iter()
+                    .map(|m| {
+                        vec![
+                            m.metric.clone(),
+                            format!("{:.3e}", m.max_rel),
+                            m.differing.to_string(),
+                            shown(m.values.and_then(|v| v.0)),
+                            shown(m.values.and_then(|v| v.1)),
+                            m.at.as_ref().map(run_ref).unwrap_or_default(),
+                        ]
+                    })
+                    .collect();
+                out.push('\n');
+                out.push_str(&aligned(&header, &rows, &[false, true, true, true, true, false]));
+            }
+            let same: Vec<&str> = c.metrics.iter().filter(|m| m.differing == 0).map(|m| m.metric.as_str()).collect();
+            if !same.is_empty() {
+                let _ = writeln!(out, "\nidentical in every matched run: {}", same.join(", "));
+            }
+            print!("{out}");
+        }
+    }
+    Ok(ExitCode::SUCCESS)
 }

@@ -31,6 +31,8 @@ pub enum Command {
     /// Compare the best values of a results table with a baseline file; exit 1 on a
     /// regression.
     Check(CheckArgs),
+    /// Compare two results tables of the same sweep run by run (e.g. two builds).
+    Compare(CompareArgs),
 }
 
 /// Arguments of `wmr run`.
@@ -152,4 +154,33 @@ pub struct CheckArgs {
     /// Check a table made from a different sweep file than the baseline.
     #[arg(long)]
     pub allow_other_spec: bool,
+}
+
+/// How `wmr compare` matches runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum JoinArg {
+    /// Same run id and index.
+    Both,
+    /// Same run id.
+    RunId,
+    /// Same index (for builds whose run ids differ).
+    Index,
+}
+
+/// Arguments of `wmr compare`.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// The first results folder or runs.parquet.
+    pub a: PathBuf,
+    /// The second results folder or runs.parquet.
+    pub b: PathBuf,
+    /// How runs are matched.
+    #[arg(long, value_enum, default_value_t = JoinArg::Both)]
+    pub join: JoinArg,
+    /// Compare tables made from different sweep files.
+    #[arg(long)]
+    pub allow_other_spec: bool,
+    /// Output format (text or json).
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    pub format: Format,
 }

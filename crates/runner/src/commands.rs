@@ -30,6 +30,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Params => params(),
         Command::Best(args) => crate::analysis::best(args),
         Command::Check(args) => crate::analysis::check(args),
+        Command::Compare(args) => crate::analysis::compare(args),
     }
 }
 

@@ -29,6 +29,7 @@
 //! ```
 
 pub mod baseline;
+pub mod compare;
 pub mod execute;
 pub mod manifest;
 pub mod output;
