@@ -523,3 +523,62 @@ fn compare_finds_a_planted_difference() {
     assert_eq!(json["only_b"][0]["index"], 10);
     assert_eq!(json["status_changes"][0]["b"], "diverged");
 }
+
+fn smoke_results(name: &str) -> PathBuf {
+    let dir = temp_dir(name);
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/../../sweeps/smoke.toml");
+    let out = wmr(&["sweep", spec, "--out", dir.to_str().unwrap(), "--threads", "2", "--quiet"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    dir
+}
+
+#[test]
+fn report_of_the_smoke_sweep_has_every_section() {
+    let dir = smoke_results("report");
+    let html_path = dir.join("page.html");
+    let out = wmr(&["report", dir.to_str().unwrap(), "--out", html_path.to_str().unwrap(), "--runs", "best,worst,#3"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stdout(&out).starts_with(&format!("wrote {}", html_path.display())), "{}", stdout(&out));
+    let html = std::fs::read_to_string(&html_path).unwrap();
+    for (id, title) in wmr_runner::report::SECTIONS {
+        assert!(html.contains(&format!("<section id=\"{id}\">\n<h2>{}</h2>", title)), "section {id}");
+    }
+    // Self-contained: no scripts, no external resources.
+    for banned in ["<script", "src=\"http", "href=\"http", "@import", "url(http"] {
+        assert!(!html.contains(banned), "{banned}");
+    }
+    // The paper tables: every controller on every reference, the best of each column marked.
+    for label in ["ISMC", "ISMC+ERA", "ISMC+STA", "FOSMC+STA"] {
+        assert!(html.contains(&format!("</span>{label}</td>")), "{label}");
+    }
+    let paper = &html[html.find("id=\"paper-table\"").unwrap()..html.find("id=\"paper-table-post\"").unwrap()];
+    assert_eq!(paper.matches("<h3>").count(), 3, "one table per reference");
+    assert_eq!(paper.matches("class=\"best\"").count(), 3 * 6, "one best per column");
+    // Parameter plots with units on the axes, heatmaps, re-simulated runs.
+    let params = &html[html.find("id=\"parameters\"").unwrap()..html.find("id=\"heatmaps\"").unwrap()];
+    assert!(params.contains("surface_lambda_v (1/s)"), "axis label with unit");
+    assert!(params.matches("<svg").count() >= 9, "{}", params.matches("<svg").count());
+    let maps = &html[html.find("id=\"heatmaps\"").unwrap()..html.find("id=\"fault-response\"").unwrap()];
+    assert!(maps.contains("<pattern id=\"hatch-0\""), "diverged cells have a pattern");
+    assert!(maps.contains("every run of the cell diverged"), "legend of the diverged region");
+    let fault = &html[html.find("id=\"fault-response\"").unwrap()..html.find("id=\"runs\"").unwrap()];
+    assert_eq!(fault.matches("<svg").count(), 6, "error and torque on each of three references");
+    let runs = &html[html.find("id=\"runs\"").unwrap()..];
+    assert_eq!(runs.matches("<h3 id=\"run-").count(), 3);
+    assert!(runs.contains("<h3 id=\"run-3\">"));
+    assert_eq!(runs.matches("<svg").count(), 3 * 6, "six figures per run");
+    for caption in ["XY path against the reference", "wheel torques", "fault φ_v (solid) and its estimate"] {
+        assert!(runs.contains(caption), "{caption}");
+    }
+    assert!(!html.contains("cannot re-simulate"), "every run rebuilds with the same run id");
+
+    // Bad choices are refused and nothing is written.
+    let bad = dir.join("bad.html");
+    let out = wmr(&["report", dir.to_str().unwrap(), "--out", bad.to_str().unwrap(), "--runs", "nonesuch"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--runs `nonesuch`: expected best, worst, a run id or #INDEX"), "{}", stderr(&out));
+    let out = wmr(&["report", dir.to_str().unwrap(), "--out", bad.to_str().unwrap(), "--metric", "ise_z"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).starts_with("wmr: --metric: unknown metric `ise_z`"), "{}", stderr(&out));
+    assert!(!bad.exists());
+}

@@ -9,9 +9,10 @@ use serde_json::{Map, Value, json};
 use wmr_runner::baseline::{self, Baseline, CheckReport, FindingKind};
 use wmr_runner::compare::{self, Join, RunRef};
 use wmr_runner::query::{self, BestQuery, Filter};
+use wmr_runner::report::{self, ReportOptions};
 use wmr_runner::table::{Cell, ResultsTable, format_number};
 
-use crate::cli::{BestArgs, CheckArgs, CompareArgs, Format, JoinArg};
+use crate::cli::{BestArgs, CheckArgs, CompareArgs, Format, JoinArg, ReportArgs};
 
 fn warn_if_interrupted(table: &ResultsTable, what: &str) {
     if let Some((rows, runs)) = table.interrupted() {
@@ -376,5 +377,39 @@ pub fn compare(args: CompareArgs) -> Result<ExitCode> {
             print!("{out}");
         }
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `wmr report`.
+pub fn report(args: ReportArgs) -> Result<ExitCode> {
+    let table = ResultsTable::open(&args.results)?;
+    warn_if_interrupted(&table, "report");
+    let defaults = ReportOptions::default();
+    let options = ReportOptions {
+        metrics: if args.metrics.is_empty() { defaults.metrics.clone() } else { args.metrics.clone() },
+        runs: args.runs.clone(),
+        ..defaults
+    };
+    let started = std::time::Instant::now();
+    let made = report::build(&table, &options)?;
+    let out = args.out.clone().unwrap_or_else(|| {
+        let dir = if args.results.is_dir() {
+            args.results.clone()
+        } else {
+            table.file.parent().map(Into::into).unwrap_or_default()
+        };
+        dir.join("report.html")
+    });
+    baseline::write_atomically(&out, &made.html)?;
+    for note in &made.notes {
+        eprintln!("wmr: note: {note}");
+    }
+    println!(
+        "wrote {} ({} kB, {} re-simulated runs, {:.1} s)",
+        out.display(),
+        made.html.len().div_ceil(1024),
+        made.simulations,
+        started.elapsed().as_secs_f64()
+    );
     Ok(ExitCode::SUCCESS)
 }

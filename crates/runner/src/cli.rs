@@ -33,6 +33,9 @@ pub enum Command {
     Check(CheckArgs),
     /// Compare two results tables of the same sweep run by run (e.g. two builds).
     Compare(CompareArgs),
+    /// Write a self-contained HTML report of a results table (tables, parameter plots,
+    /// heatmaps, re-simulated runs).
+    Report(ReportArgs),
 }
 
 /// Arguments of `wmr run`.
@@ -183,4 +186,21 @@ pub struct CompareArgs {
     /// Output format (text or json).
     #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
+}
+
+/// Arguments of `wmr report`.
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// A results folder (results/NAME) or its runs.parquet.
+    pub results: PathBuf,
+    /// The HTML file to write [default: report.html in the results folder].
+    #[arg(long, value_name = "FILE.html")]
+    pub out: Option<PathBuf>,
+    /// Metrics of the parameter plots, comma-separated or repeated; the first colours
+    /// the heatmaps and picks the best and worst runs [default: ise_x,ise_x_post,chatter_right].
+    #[arg(long = "metric", value_name = "M", value_delimiter = ',')]
+    pub metrics: Vec<String>,
+    /// Runs to re-simulate and plot: best, worst, run ids or #INDEX, comma-separated.
+    #[arg(long, value_name = "RUNS", value_delimiter = ',', default_value = "best,worst")]
+    pub runs: Vec<String>,
 }

@@ -31,6 +31,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Best(args) => crate::analysis::best(args),
         Command::Check(args) => crate::analysis::check(args),
         Command::Compare(args) => crate::analysis::compare(args),
+        Command::Report(args) => crate::analysis::report(args),
     }
 }
 

@@ -35,6 +35,8 @@ pub mod manifest;
 pub mod output;
 pub mod plan;
 pub mod query;
+pub mod replay;
+pub mod report;
 pub mod scenario;
 pub mod simulation;
 pub mod sweep;

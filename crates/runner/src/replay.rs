@@ -1,0 +1,100 @@
+//! The scenario behind a row of a results table, rebuilt from the sweep file text kept
+//! in the table's manifest (no scenario is stored per row).
+//!
+//! The rebuilt scenario's run id must equal the row's: a different id means the table
+//! was made by a build whose scenarios differ from this one's (a new field, another
+//! default), and re-simulating it would not reproduce the row.
+
+use std::path::Path;
+
+use thiserror::Error;
+
+use crate::scenario::Scenario;
+use crate::sweep::{DEFAULT_MAX_RUNS, Sweep};
+use crate::table::ResultsTable;
+
+/// Why a row's scenario cannot be rebuilt.
+#[derive(Debug, Clone, Error, PartialEq)]
+pub enum ReplayError {
+    /// No row has this run id.
+    #[error("{table}: no run with id `{run_id}`")]
+    UnknownRunId {
+        /// The table.
+        table: String,
+        /// The id asked for.
+        run_id: String,
+    },
+    /// No row has this index.
+    #[error("{table}: no run with index {index} (the table has {rows} rows)")]
+    UnknownIndex {
+        /// The table.
+        table: String,
+        /// The index asked for.
+        index: u64,
+        /// Rows of the table.
+        rows: usize,
+    },
+    /// The spec text of the manifest no longer parses.
+    #[error("{table}: the sweep spec in the manifest does not parse with this build: {message}")]
+    Spec {
+        /// The table.
+        table: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// The rebuilt scenario is not the row's.
+    #[error(
+        "{table}: run {index} was `{expected}` when the table was made but rebuilds as `{found}` with this build; the scenarios differ, so it cannot be reproduced"
+    )]
+    Mismatch {
+        /// The table.
+        table: String,
+        /// The run index.
+        index: u64,
+        /// Run id in the table.
+        expected: String,
+        /// Run id of the rebuilt scenario.
+        found: String,
+    },
+}
+
+/// The row of `table` with this run id (the first, if several share it).
+pub fn row_of_run_id(table: &ResultsTable, run_id: &str) -> Result<usize, ReplayError> {
+    (0..table.len())
+        .find(|&i| table.run_id(i) == run_id)
+        .ok_or_else(|| ReplayError::UnknownRunId { table: table.display_name(), run_id: run_id.to_owned() })
+}
+
+/// The row of `table` with this run index.
+pub fn row_of_index(table: &ResultsTable, index: u64) -> Result<usize, ReplayError> {
+    (0..table.len()).find(|&i| table.index(i) == index).ok_or_else(|| ReplayError::UnknownIndex {
+        table: table.display_name(),
+        index,
+        rows: table.len(),
+    })
+}
+
+/// The sweep of `table`, parsed from its manifest.
+pub fn sweep_of(table: &ResultsTable) -> Result<Sweep, ReplayError> {
+    let spec = &table.manifest;
+    let path = if spec.spec_file.is_empty() { "spec.toml" } else { spec.spec_file.as_str() };
+    Sweep::parse(Path::new(path), &spec.spec_text, DEFAULT_MAX_RUNS.max(spec.runs))
+        .map_err(|e| ReplayError::Spec { table: table.display_name(), message: e.to_string() })
+}
+
+/// The scenario of row `row` of `table`, rebuilt and checked against the row's run id.
+pub fn scenario_of(table: &ResultsTable, sweep: &Sweep, row: usize) -> Result<Scenario, ReplayError> {
+    let index = table.index(row);
+    let expected = table.run_id(row).to_owned();
+    let mismatch =
+        |found: String| ReplayError::Mismatch { table: table.display_name(), index, expected: expected.clone(), found };
+    if index as usize >= sweep.len() {
+        return Err(mismatch(format!("nothing (the sweep has {} runs)", sweep.len())));
+    }
+    let scenario = sweep.scenario(index as usize).map_err(|e| mismatch(format!("an invalid scenario ({e})")))?;
+    let found = scenario.run_id();
+    if found != expected {
+        return Err(mismatch(found));
+    }
+    Ok(scenario)
+}
