@@ -582,3 +582,57 @@ fn report_of_the_smoke_sweep_has_every_section() {
     assert!(stderr(&out).starts_with("wmr: --metric: unknown metric `ise_z`"), "{}", stderr(&out));
     assert!(!bad.exists());
 }
+
+#[test]
+fn run_from_a_table_reproduces_the_row_and_refuses_another_scenario() {
+    let dir = smoke_results("runfrom");
+    let table = ResultsTable::open(&dir).unwrap();
+    let d = dir.to_str().unwrap();
+    for (args, row) in [(vec!["--index", "25"], 25), (vec!["--run-id", table.run_id(40)], 40)] {
+        let mut cmd = vec!["run", "--from", d, "--json"];
+        cmd.extend(args);
+        let out = wmr(&cmd);
+        assert!(out.status.success(), "{}", stderr(&out));
+        assert!(stderr(&out).contains(&format!("wmr: run #{row} ({})", table.run_id(row))), "{}", stderr(&out));
+        let json: Value = serde_json::from_str(&stdout(&out)).unwrap();
+        assert_eq!(json["run_id"], table.run_id(row));
+        // The same simulation; JSON text parsed back may differ in the last bit.
+        for m in wmr_model::METRICS {
+            let (got, want) = (json[m.name].as_f64(), table.float(m.name).unwrap()[row]);
+            assert_eq!(got.is_some(), want.is_some(), "{} of row {row}", m.name);
+            if let (Some(g), Some(w)) = (got, want) {
+                assert!((g - w).abs() <= 1e-15 * w.abs(), "{} of row {row}: {g} vs {w}", m.name);
+            }
+        }
+    }
+    // --set applies on top of the rebuilt scenario.
+    let out = wmr(&["run", "--from", d, "--index", "25", "--set", "solver.duration=2", "--json"]);
+    let json: Value = serde_json::from_str(&stdout(&out)).unwrap();
+    assert_eq!(json["end_time"], 2.0);
+    assert_ne!(json["run_id"], table.run_id(25));
+
+    let out = wmr(&["run", "--from", d, "--index", "480"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(stderr(&out), format!("wmr: {d}: no run with index 480 (the table has 48 rows)\n"));
+    let out = wmr(&["run", "--from", d, "--run-id", "feedfacefeedface"]);
+    assert_eq!(stderr(&out), format!("wmr: {d}: no run with id `feedfacefeedface`\n"));
+    let out = wmr(&["run", "--from", d]);
+    assert_eq!(stderr(&out), format!("wmr: --from {d}: expected --run-id ID or --index N to choose the run\n"));
+
+    // A table whose run ids do not match what this build makes of its spec is refused.
+    let made_dir = temp_dir("runfrom-made");
+    let spec =
+        "name = \"made\"\n[base]\nsolver.duration = 0.5\n[grid]\n\"surface.alpha\" = { linspace = [0.1, 0.9, 10] }\n";
+    write_table(&made_dir, spec, &ROWS, ROWS.len(), None);
+    let out = wmr(&["run", "--from", made_dir.to_str().unwrap(), "--index", "2"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(
+        err.starts_with(&format!(
+            "wmr: {}: run 2 was `000000000000abc2` when the table was made but rebuilds as `",
+            made_dir.display()
+        )),
+        "{err}"
+    );
+    assert!(err.trim_end().ends_with("the scenarios differ, so it cannot be reproduced"), "{err}");
+}

@@ -9,10 +9,12 @@ use serde_json::{Map, Value, json};
 use wmr_runner::baseline::{self, Baseline, CheckReport, FindingKind};
 use wmr_runner::compare::{self, Join, RunRef};
 use wmr_runner::query::{self, BestQuery, Filter};
+use wmr_runner::replay;
 use wmr_runner::report::{self, ReportOptions};
+use wmr_runner::scenario::{self, Scenario, parse_cli_value};
 use wmr_runner::table::{Cell, ResultsTable, format_number};
 
-use crate::cli::{BestArgs, CheckArgs, CompareArgs, Format, JoinArg, ReportArgs};
+use crate::cli::{BestArgs, CheckArgs, CompareArgs, Format, JoinArg, ReportArgs, RunArgs};
 
 fn warn_if_interrupted(table: &ResultsTable, what: &str) {
     if let Some((rows, runs)) = table.interrupted() {
@@ -412,4 +414,35 @@ pub fn report(args: ReportArgs) -> Result<ExitCode> {
         started.elapsed().as_secs_f64()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// The scenario of `wmr run --from RESULTS --run-id ID | --index N`, with `--set`
+/// applied on top.
+pub fn scenario_from_results(args: &RunArgs) -> Result<Scenario> {
+    let path = args.from.as_ref().expect("called with --from");
+    let table = ResultsTable::open(path)?;
+    let row = match (&args.run_id, args.index) {
+        (Some(id), _) => replay::row_of_run_id(&table, id)?,
+        (None, Some(n)) => replay::row_of_index(&table, n)?,
+        (None, None) => bail!("--from {}: expected --run-id ID or --index N to choose the run", path.display()),
+    };
+    let sweep = replay::sweep_of(&table)?;
+    let rebuilt = replay::scenario_of(&table, &sweep, row)?;
+    eprintln!(
+        "wmr: run #{} ({}) of {}, rebuilt from its sweep file",
+        table.index(row),
+        table.run_id(row),
+        table.display_name()
+    );
+    if args.set.is_empty() {
+        return Ok(rebuilt);
+    }
+    let mut overrides = Vec::new();
+    for item in &args.set {
+        let Some((p, value)) = item.split_once('=') else {
+            bail!("--set {item:?}: expected PATH=VALUE, for example --set surface.alpha=0.6");
+        };
+        overrides.push((p.trim().to_owned(), parse_cli_value(value)));
+    }
+    Ok(scenario::build(Some(&rebuilt.to_tree()), &overrides)?)
 }

@@ -63,6 +63,16 @@ pub struct RunArgs {
     /// Keep every K-th step in the trace.
     #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     pub trace_every: u64,
+    /// Re-simulate a run of this results table (folder or runs.parquet), chosen with
+    /// --run-id or --index; --set still applies on top.
+    #[arg(long, value_name = "RESULTS", conflicts_with_all = ["preset", "trajectory", "config"])]
+    pub from: Option<PathBuf>,
+    /// The run id of the row to re-simulate (with --from).
+    #[arg(long, value_name = "ID", requires = "from", conflicts_with = "index")]
+    pub run_id: Option<String>,
+    /// The run index of the row to re-simulate (with --from).
+    #[arg(long, value_name = "N", requires = "from")]
+    pub index: Option<u64>,
 }
 
 /// Arguments of `wmr sweep`.

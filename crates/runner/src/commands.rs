@@ -73,7 +73,8 @@ fn number(v: Option<f64>) -> Value {
 }
 
 fn run(args: RunArgs) -> Result<ExitCode> {
-    let scenario = scenario_from(&args)?;
+    let scenario =
+        if args.from.is_some() { crate::analysis::scenario_from_results(&args)? } else { scenario_from(&args)? };
     let every = usize::try_from(args.trace_every).unwrap_or(usize::MAX);
     let mut trace = Trace::new(if args.trace.is_some() { every } else { usize::MAX });
     let record = simulate_with_probe(&scenario, &mut Workspace::default(), &mut trace);
