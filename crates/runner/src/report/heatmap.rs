@@ -37,6 +37,8 @@ pub struct Heatmap {
     pub cells: Vec<Vec<HeatCell>>,
     /// Lower values are better (the best cell is outlined).
     pub lower_is_better: bool,
+    /// Cells better than this value get a dot (the best rival controller's median).
+    pub reference: Option<f64>,
 }
 
 /// Renders `map` as SVG; `id` makes its pattern ids unique within the page.
@@ -108,6 +110,19 @@ pub fn render(map: &Heatmap, id: usize) -> String {
                 let _ = write!(
                     s,
                     "<rect x=\"{x:.1}\" y=\"{y:.1}\" width=\"{cw:.1}\" height=\"{ch:.1}\" fill=\"url(#hatch-some-{id})\" pointer-events=\"none\"/>"
+                );
+            }
+            if let (Some(v), Some(r)) = (c.value, map.reference)
+                && (v < r) == map.lower_is_better
+                && v != r
+            {
+                let dot = if luminance(viridis(t_of(v))) > 0.4 { "#000000" } else { "#ffffff" };
+                let _ = write!(
+                    s,
+                    "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"{:.1}\" fill=\"{dot}\" pointer-events=\"none\"/>",
+                    x + cw / 2.0,
+                    y + ch / 2.0,
+                    (cw.min(ch) / 6.0).clamp(1.5, 4.0)
                 );
             }
             if let (Some(v), Some(b)) = (c.value, best)

@@ -400,33 +400,49 @@ fn best_by_group(ctx: &Ctx<'_>, metric: &str) -> HashMap<(String, String), f64> 
     out
 }
 
-/// Columns won per preset, most first.
-type Wins = Vec<(String, usize)>;
+/// Who wins the columns of a paper table on one reference.
+struct Verdict {
+    trajectory: String,
+    /// Columns won per preset, most first.
+    wins: Vec<(String, usize)>,
+    /// Columns with a winner.
+    columns: usize,
+    /// Per column: the winner and how far below the runner-up it is (a fraction).
+    margins: Vec<(String, f64)>,
+}
 
-/// Per trajectory: the columns each preset wins, and the number of columns.
-fn verdicts(ctx: &Ctx<'_>, metrics: &[&str]) -> Vec<(String, Wins, usize)> {
+/// Per trajectory: the columns each preset wins, the number of columns, and how far
+/// below the runner-up the winner of each column is (fraction of the runner-up).
+fn verdicts(ctx: &Ctx<'_>, metrics: &[&str]) -> Vec<Verdict> {
     let bests: Vec<HashMap<(String, String), f64>> = metrics.iter().map(|m| best_by_group(ctx, m)).collect();
     let mut out = Vec::new();
     for t in &ctx.trajectories {
         let mut wins: HashMap<String, usize> = HashMap::new();
+        let mut margins = Vec::new();
         let mut columns = 0;
         for (m, best) in metrics.iter().zip(&bests) {
             let dir = query::direction(m).unwrap_or(Direction::Lower);
-            let winner = ctx
-                .presets
-                .iter()
-                .filter_map(|p| best.get(&(t.clone(), p.clone())).map(|v| (p, *v)))
-                .reduce(|a, b| if dir.better(b.1, a.1) { b } else { a });
-            if let Some((p, _)) = winner {
-                *wins.entry(p.clone()).or_default() += 1;
+            let mut ranked: Vec<(&String, f64)> =
+                ctx.presets.iter().filter_map(|p| best.get(&(t.clone(), p.clone())).map(|v| (p, *v))).collect();
+            ranked.sort_by(|a, b| dir.compare(a.1, b.1));
+            if let Some((p, v)) = ranked.first() {
+                *wins.entry((*p).clone()).or_default() += 1;
                 columns += 1;
+                if let Some((_, r)) = ranked.get(1).filter(|(_, r)| *r != 0.0) {
+                    margins.push(((*p).clone(), (r - v).abs() / r.abs()));
+                }
             }
         }
         let mut wins: Vec<(String, usize)> = wins.into_iter().collect();
         wins.sort_by(|a, b| b.1.cmp(&a.1).then(preset_rank(&a.0).cmp(&preset_rank(&b.0))));
-        out.push((t.clone(), wins, columns));
+        out.push(Verdict { trajectory: t.clone(), wins, columns, margins });
     }
     out
+}
+
+fn percent(x: f64) -> String {
+    let p = 100.0 * x;
+    if p < 10.0 { format!("{p:.1} %") } else { format!("{p:.0} %") }
 }
 
 fn verdict_text(ctx: &Ctx<'_>, metrics: &[&str]) -> String {
@@ -435,11 +451,22 @@ fn verdict_text(ctx: &Ctx<'_>, metrics: &[&str]) -> String {
     }
     let parts: Vec<String> = verdicts(ctx, metrics)
         .into_iter()
-        .filter(|(_, w, _)| !w.is_empty())
-        .map(|(t, wins, n)| {
+        .filter(|v| !v.wins.is_empty())
+        .map(|Verdict { trajectory: t, wins, columns: n, margins }| {
+            let winner = &wins[0].0;
+            let own: Vec<f64> = margins.iter().filter(|(p, _)| p == winner).map(|(_, m)| *m).collect();
+            let by = if own.is_empty() {
+                String::new()
+            } else {
+                let lo = own.iter().copied().fold(f64::INFINITY, f64::min);
+                let hi = own.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let range =
+                    if percent(lo) == percent(hi) { percent(lo) } else { format!("{}–{}", percent(lo), percent(hi)) };
+                format!(", {range} better than the runner-up there")
+            };
             format!(
-                "on the {t}, <strong>{}</strong> is best in {} of {n} columns",
-                escape(&preset_label(&wins[0].0)),
+                "on the {t}, <strong>{}</strong> is best in {} of {n} columns{by}",
+                escape(&preset_label(winner)),
                 wins[0].1
             )
         })
@@ -632,7 +659,12 @@ fn numeric_parameters<'a>(ctx: &'a Ctx<'_>) -> Vec<Param<'a>> {
         let Some(v) = ctx.table.float(c) else { continue };
         let Some(axis) = Axis::of(v.iter().flatten().copied()) else { continue };
         let discrete = axis.edges.is_none() && axis.len() <= Axis::MAX_EXACT;
-        if let Some(p) = out.iter_mut().find(|p| discrete && p.axis.edges.is_none() && linked(p.values, v)) {
+        // Few values: one-to-one means linked (a zip); many values (a random design):
+        // only an identical column is (a scalar set on both elements of a vector).
+        let same = |p: &Param<'_>| {
+            if discrete && p.axis.edges.is_none() { linked(p.values, v) } else { p.values == v }
+        };
+        if let Some(p) = out.iter_mut().find(|p| same(p)) {
             p.followers.push(c);
             continue;
         }
@@ -806,6 +838,7 @@ fn heatmaps(ctx: &mut Ctx<'_>, metrics: &[(String, Direction)], max: usize) -> S
                             }
                         }
                     }
+                    let rival = rival(ctx, p, metric, *direction);
                     let (pa, pb) = (parameter_path(ctx, an), parameter_path(ctx, bn));
                     let map = Heatmap {
                         title: format!("{} — {metric}", preset_label(p)),
@@ -816,15 +849,21 @@ fn heatmaps(ctx: &mut Ctx<'_>, metrics: &[(String, Direction)], max: usize) -> S
                         value_label: with_unit(metric, metric_unit(metric)),
                         cells,
                         lower_is_better: *direction == Direction::Lower,
+                        reference: rival.as_ref().map(|r| r.1),
                     };
                     let div: usize = map.cells.iter().flatten().map(|c| c.diverged).sum();
                     let runs: usize = map.cells.iter().flatten().map(|c| c.runs).sum();
                     let _ = write!(
                         html,
-                        "<figure>{}<figcaption>{} runs, {} diverged</figcaption></figure>",
+                        "<figure>{}<figcaption>{} runs, {} diverged{}</figcaption></figure>",
                         heatmap::render(&map, drawn),
                         runs,
-                        div
+                        div,
+                        rival.map_or_else(String::new, |(name, v)| format!(
+                            "; • better than {}'s median over its runs ({})",
+                            escape(&preset_label(&name)),
+                            format_number(v)
+                        )),
                     );
                     drawn += 1;
                 }
@@ -844,6 +883,29 @@ fn heatmaps(ctx: &mut Ctx<'_>, metrics: &[(String, Direction)], max: usize) -> S
     }
     s.push_str("</section>\n");
     s
+}
+
+/// For a fractional-surface preset: the integral-surface preset of the table with the
+/// best median of `metric` over its `ok` runs, and that median.
+fn rival(ctx: &Ctx<'_>, preset: &str, metric: &str, direction: Direction) -> Option<(String, f64)> {
+    let fractional = |name: &str| {
+        Preset::ALL.iter().find(|p| p.name() == name).map(|p| p.surface() == wmr_controller::SurfaceKind::Fractional)
+    };
+    if fractional(preset) != Some(true) {
+        return None;
+    }
+    let values = ctx.table.float(metric)?;
+    ctx.presets
+        .iter()
+        .filter(|p| fractional(p) == Some(false))
+        .filter_map(|p| {
+            let v: Vec<f64> = (0..ctx.table.len())
+                .filter(|&i| ctx.ok(i) && ctx.table.text_at("preset", i) == p.as_str())
+                .filter_map(|i| values[i].filter(|x| !x.is_nan()))
+                .collect();
+            (!v.is_empty()).then(|| (p.clone(), quantile(&sorted(v), 0.5)))
+        })
+        .reduce(|a, b| if direction.better(b.1, a.1) { b } else { a })
 }
 
 /// The best `ok` row by `metric` among `rows`.
@@ -924,7 +986,7 @@ fn fault_response(ctx: &mut Ctx<'_>) -> String {
             size: (620, 300),
             ..Chart::default()
         };
-        let mut table_rows = String::new();
+        let mut chosen_rows: Vec<(String, usize)> = Vec::new();
         for p in &presets {
             let rows = (0..ctx.table.len())
                 .filter(|&i| ctx.table.text_at("trajectory", i) == t && ctx.table.text_at("preset", i) == p);
@@ -953,19 +1015,34 @@ fn fault_response(ctx: &mut Ctx<'_>) -> String {
                 err.markers = fault_marker(&scenario);
                 torque.markers = fault_marker(&scenario);
             }
-            let cell = |m: &str| ctx.table.float(m).and_then(|v| v[row]).map_or("—".to_owned(), short);
+            chosen_rows.push((p.clone(), row));
+        }
+        let columns = ["pos_err_max_post", "recovery_time", "ise_x_post", "fault_est_rms", "chatter_right"];
+        let best: Vec<Option<f64>> = columns
+            .iter()
+            .map(|m| {
+                let v = ctx.table.float(m)?;
+                chosen_rows.iter().filter_map(|(_, r)| v[*r]).reduce(f64::min)
+            })
+            .collect();
+        let mut table_rows = String::new();
+        for (p, row) in &chosen_rows {
             let _ = write!(
                 table_rows,
-                "<tr><td><span class=\"swatch\" style=\"border-top: 3px solid {}\"></span>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td><code>#{} {}</code></td></tr>",
+                "<tr><td><span class=\"swatch\" style=\"border-top: 3px solid {}\"></span>{}</td>",
                 hex(ctx.colour(p)),
-                escape(&preset_label(p)),
-                cell("pos_err_max_post"),
-                cell("recovery_time"),
-                cell("ise_x_post"),
-                cell("fault_est_rms"),
-                cell("chatter_right"),
-                ctx.table.index(row),
-                escape(ctx.table.run_id(row))
+                escape(&preset_label(p))
+            );
+            for (m, b) in columns.iter().zip(&best) {
+                let v = ctx.table.float(m).and_then(|v| v[*row]);
+                let class = if chosen_rows.len() > 1 && v.is_some() && v == *b { " class=\"best\"" } else { "" };
+                let _ = write!(table_rows, "<td{class}>{}</td>", v.map_or("—".to_owned(), short));
+            }
+            let _ = write!(
+                table_rows,
+                "<td><code>#{} {}</code></td></tr>",
+                ctx.table.index(*row),
+                escape(ctx.table.run_id(*row))
             );
         }
         let _ = writeln!(s, "<h3>{}</h3>", escape(t));
