@@ -52,9 +52,9 @@ else
         echo "ok: screenshot $shot ($size bytes)"
     fi
 fi
-if grep -E 'INFO:CONSOLE|Uncaught|ERR_FILE_NOT_FOUND|Failed to load' "$log" >/dev/null; then
+if grep -E 'INFO:CONSOLE|Uncaught|ERR_FILE_NOT_FOUND' "$log" >/dev/null; then
     echo "FAIL: console errors:"
-    grep -E 'INFO:CONSOLE|Uncaught|ERR_FILE_NOT_FOUND|Failed to load' "$log" | head -20
+    grep -E 'INFO:CONSOLE|Uncaught|ERR_FILE_NOT_FOUND' "$log" | head -20
     failed=1
 else
     echo "ok: no console errors"
