@@ -34,6 +34,16 @@ pub enum Command {
     Plan(PlanArgs),
     /// List every scenario parameter with its default value.
     Params,
+    /// Show the best runs of a results table by a metric, optionally per group.
+    Best(BestArgs),
+    /// Compare the best values of a results table with a baseline file; exit 1 on a
+    /// regression.
+    Check(CheckArgs),
+    /// Compare two results tables of the same sweep run by run (e.g. two builds).
+    Compare(CompareArgs),
+    /// Write a self-contained HTML report of a results table (tables, parameter plots,
+    /// heatmaps, re-simulated runs).
+    Report(ReportArgs),
 }
 
 /// Arguments of `wmr run`.
@@ -64,6 +74,16 @@ pub struct RunArgs {
     /// Keep every K-th step in the trace.
     #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     pub trace_every: u64,
+    /// Re-simulate a run of this results table (folder or runs.parquet), chosen with
+    /// --run-id or --index; --set still applies on top.
+    #[arg(long, value_name = "RESULTS", conflicts_with_all = ["preset", "trajectory", "config"])]
+    pub from: Option<PathBuf>,
+    /// The run id of the row to re-simulate (with --from).
+    #[arg(long, value_name = "ID", requires = "from", conflicts_with = "index")]
+    pub run_id: Option<String>,
+    /// The run index of the row to re-simulate (with --from).
+    #[arg(long, value_name = "N", requires = "from")]
+    pub index: Option<u64>,
 }
 
 /// Arguments of `wmr sweep`.
@@ -139,4 +159,106 @@ pub struct PlanArgs {
     /// Refuse sweeps with more runs than this.
     #[arg(long, value_name = "N", default_value_t = wmr_runner::sweep::DEFAULT_MAX_RUNS)]
     pub max_runs: usize,
+}
+
+/// Output formats of the analysis commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// An aligned table for people.
+    Text,
+    /// JSON.
+    Json,
+    /// Comma-separated values with a header row.
+    Csv,
+}
+
+/// Arguments of `wmr best`.
+#[derive(Debug, Args)]
+pub struct BestArgs {
+    /// A results folder (results/NAME) or its runs.parquet.
+    pub results: PathBuf,
+    /// The metric to rank by (lower or higher is better, as the metric says).
+    #[arg(long, default_value = "ise_x_post")]
+    pub metric: String,
+    /// Runs shown per group.
+    #[arg(short, default_value_t = 5)]
+    pub k: usize,
+    /// Columns to group by, comma-separated (e.g. preset,trajectory or surface_alpha);
+    /// the best runs are shown per group.
+    #[arg(long, value_name = "COLS", value_delimiter = ',')]
+    pub group_by: Vec<String>,
+    /// Keep only rows where COL=V, COL!=V, COL<X, COL<=X, COL>X or COL>=X (repeatable;
+    /// all must hold). Only `status=ok` rows are ranked unless a filter names `status`.
+    #[arg(long = "where", value_name = "EXPR")]
+    pub filters: Vec<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    pub format: Format,
+}
+
+/// Arguments of `wmr check`.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// A results folder (results/NAME) or its runs.parquet.
+    pub results: PathBuf,
+    /// The baseline file (TOML; format in docs/baseline.md).
+    #[arg(long, value_name = "FILE")]
+    pub baseline: PathBuf,
+    /// Write the baseline from the results instead of checking (keeps the tolerances
+    /// already in the file).
+    #[arg(long)]
+    pub update: bool,
+    /// Columns to group by when --update creates a new baseline [default: the file's,
+    /// or preset,trajectory].
+    #[arg(long, value_name = "COLS", value_delimiter = ',', requires = "update")]
+    pub group_by: Vec<String>,
+    /// Check a table made from a different sweep file than the baseline.
+    #[arg(long)]
+    pub allow_other_spec: bool,
+}
+
+/// How `wmr compare` matches runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum JoinArg {
+    /// Same run id and index.
+    Both,
+    /// Same run id.
+    RunId,
+    /// Same index (for builds whose run ids differ).
+    Index,
+}
+
+/// Arguments of `wmr compare`.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// The first results folder or runs.parquet.
+    pub a: PathBuf,
+    /// The second results folder or runs.parquet.
+    pub b: PathBuf,
+    /// How runs are matched.
+    #[arg(long, value_enum, default_value_t = JoinArg::Both)]
+    pub join: JoinArg,
+    /// Compare tables made from different sweep files.
+    #[arg(long)]
+    pub allow_other_spec: bool,
+    /// Output format (text or json).
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    pub format: Format,
+}
+
+/// Arguments of `wmr report`.
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// A results folder (results/NAME) or its runs.parquet.
+    pub results: PathBuf,
+    /// The HTML file to write [default: report.html in the results folder].
+    #[arg(long, value_name = "FILE.html")]
+    pub out: Option<PathBuf>,
+    /// Metrics of the parameter plots, comma-separated or repeated; the first colours
+    /// the heatmaps and picks the best and worst runs [default: ise_x,ise_x_post,chatter_right].
+    #[arg(long = "metric", value_name = "M", value_delimiter = ',')]
+    pub metrics: Vec<String>,
+    /// Runs to re-simulate and plot: best, worst, run ids or #INDEX, comma-separated.
+    #[arg(long, value_name = "RUNS", value_delimiter = ',', default_value = "best,worst")]
+    pub runs: Vec<String>,
 }

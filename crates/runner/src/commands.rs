@@ -25,6 +25,10 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Sweep(args) => crate::sweep_command::sweep(args),
         Command::Plan(args) => plan(args),
         Command::Params => params(),
+        Command::Best(args) => crate::analysis::best(args),
+        Command::Check(args) => crate::analysis::check(args),
+        Command::Compare(args) => crate::analysis::compare(args),
+        Command::Report(args) => crate::analysis::report(args),
     }
 }
 
@@ -59,7 +63,8 @@ fn number(v: Option<f64>) -> Value {
 }
 
 fn run(args: RunArgs) -> Result<ExitCode> {
-    let scenario = scenario_from(&args)?;
+    let scenario =
+        if args.from.is_some() { crate::analysis::scenario_from_results(&args)? } else { scenario_from(&args)? };
     if let Some(path) = &args.trace {
         if path.is_dir() {
             bail!("--trace {}: is a folder; give the name of the file to write", path.display());

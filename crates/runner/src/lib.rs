@@ -28,6 +28,8 @@
 //! assert!(record.metrics.unwrap().ise_x > 0.0);
 //! ```
 
+pub mod baseline;
+pub mod compare;
 pub mod cost;
 pub mod execute;
 pub mod journal;
@@ -35,6 +37,10 @@ pub mod lock;
 pub mod manifest;
 pub mod output;
 pub mod params;
+pub mod query;
+pub mod replay;
+pub mod report;
 pub mod scenario;
 pub mod simulation;
 pub mod sweep;
+pub mod table;

@@ -1,0 +1,637 @@
+//! The analysis commands on hand-made tables and on real sweeps: reading a table back,
+//! `best`, and (through the binary) their output and errors.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::{Value, json};
+use wmr_model::Metrics;
+use wmr_runner::output::{ParamColumn, ParamKind, ResultRow, ResultsWriter};
+use wmr_runner::query::{BestQuery, Excluded, Filter, QueryError, best};
+use wmr_runner::simulation::{RunRecord, Status};
+use wmr_runner::table::{Cell, Completeness, ResultsTable, TableError};
+
+fn wmr(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).output().expect("the binary runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("wmr-analysis-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// One hand-made row: preset, trajectory, α, status and `ise_x_post` (the other
+/// metrics follow from it).
+struct Made {
+    preset: &'static str,
+    trajectory: &'static str,
+    alpha: f64,
+    status: Status,
+    value: Option<f64>,
+}
+
+const fn made(preset: &'static str, trajectory: &'static str, alpha: f64, status: Status, value: Option<f64>) -> Made {
+    Made { preset, trajectory, alpha, status, value }
+}
+
+fn metrics(v: f64) -> Metrics {
+    Metrics { ise_x: 10.0 * v, ise_x_post: Some(v), recovery_time: None, pos_err_final: v.sqrt(), ..Metrics::default() }
+}
+
+/// Writes a results table of `rows` into `dir/runs.parquet` with a manifest whose spec
+/// text is `spec`; `status` goes into the `wmr.status` metadata if given.
+fn write_table(dir: &Path, spec: &str, rows: &[Made], runs: usize, status: Option<&str>) -> PathBuf {
+    let columns = vec![ParamColumn {
+        name: "surface_alpha".into(),
+        param: wmr_runner::params::ParamRef::parse("surface.alpha").unwrap(),
+        kind: ParamKind::Float,
+    }];
+    let path = dir.join("runs.parquet");
+    let mut writer = ResultsWriter::create(&path, columns, HashMap::new()).unwrap();
+    for (i, r) in rows.iter().enumerate() {
+        let ok = r.status == Status::Ok;
+        writer
+            .push(ResultRow {
+                index: i as u64,
+                run_id: format!("{:016x}", 0xabc0 + i),
+                block: "main".into(),
+                replicate: 0,
+                preset: r.preset.into(),
+                trajectory: r.trajectory.into(),
+                params: vec![wmr_runner::output::Cell::Float(Some(r.alpha))],
+                record: RunRecord {
+                    status: r.status,
+                    message: (!ok).then(|| "diverged at t = 1 s: position error".to_owned()),
+                    end_time: if ok { 8.0 } else { 1.0 },
+                    metrics: if ok { r.value.map(metrics).or(Some(Metrics::default())) } else { None },
+                    wall_time: 0.01,
+                },
+            })
+            .unwrap();
+    }
+    let count = |s: Status| rows.iter().filter(|r| r.status == s).count();
+    let manifest = json!({
+        "name": "made",
+        "spec_file": "sweeps/made.toml",
+        "spec_text": spec,
+        "runs": runs,
+        "rows": rows.len(),
+        "status_counts": { "ok": count(Status::Ok), "diverged": count(Status::Diverged), "failed": count(Status::Failed) },
+        "interrupted": rows.len() < runs,
+        "parameter_columns": [["surface_alpha", "surface.alpha"]],
+    });
+    let mut meta = vec![("wmr.manifest".to_owned(), manifest.to_string())];
+    if let Some(s) = status {
+        meta.push(("wmr.status".to_owned(), s.to_owned()));
+    }
+    writer.finish(&meta).unwrap();
+    path
+}
+
+use Status::{Diverged, Failed, Ok as Done};
+
+/// Ties (rows 1 and 2), a NaN (row 4), diverged and failed rows without values, and a
+/// null post-fault value (row 7).
+const ROWS: [Made; 10] = [
+    made("ismc", "circle", 0.0, Done, Some(3.0)),
+    made("fosmc-sta", "circle", 0.3, Done, Some(1.0)),
+    made("fosmc-sta", "circle", 0.5, Done, Some(1.0)),
+    made("fosmc-sta", "circle", 0.7, Done, Some(0.5)),
+    made("fosmc-sta", "circle", 0.9, Done, Some(f64::NAN)),
+    made("fosmc-sta", "circle", 0.95, Diverged, None),
+    made("ismc", "eight", 0.0, Done, Some(2.0)),
+    made("ismc", "eight", 0.0, Done, None),
+    made("fosmc-sta", "eight", 0.5, Done, Some(0.25)),
+    made("fosmc-sta", "eight", 0.95, Failed, None),
+];
+
+fn query(metric: &str, k: usize, group_by: &[&str], filters: &[&str]) -> BestQuery {
+    BestQuery {
+        metric: metric.into(),
+        k,
+        group_by: group_by.iter().map(|s| s.to_string()).collect(),
+        filters: filters.iter().map(|f| f.parse::<Filter>().unwrap()).collect(),
+    }
+}
+
+fn made_table(name: &str) -> (PathBuf, ResultsTable) {
+    let dir = temp_dir(name);
+    write_table(&dir, "name = \"made\"\n", &ROWS, ROWS.len(), None);
+    let table = ResultsTable::open(&dir).unwrap();
+    (dir, table)
+}
+
+#[test]
+fn a_table_reads_back_with_types_and_manifest() {
+    let (dir, table) = made_table("read");
+    assert_eq!(table.len(), 10);
+    assert_eq!(table.completeness, Completeness::Complete);
+    assert_eq!(table.manifest.parameter_columns, [("surface_alpha".to_owned(), "surface.alpha".to_owned())]);
+    assert_eq!(table.parameter_columns(), ["surface_alpha"]);
+    assert_eq!(table.uint("index").unwrap()[9], Some(9));
+    assert_eq!(table.text("preset").unwrap()[1].as_deref(), Some("fosmc-sta"));
+    assert_eq!(table.status(5), "diverged");
+    assert_eq!(table.float("ise_x_post").unwrap()[5], None);
+    assert!(table.float("ise_x_post").unwrap()[4].unwrap().is_nan());
+    assert_eq!(table.column("replicate").unwrap().cell(0), Cell::UInt(0));
+    // The file itself opens too.
+    assert_eq!(ResultsTable::open(&dir.join("runs.parquet")).unwrap().len(), 10);
+}
+
+#[test]
+fn tables_that_are_not_results_are_refused() {
+    let dir = temp_dir("notresults");
+    let err = ResultsTable::open(&dir).unwrap_err();
+    assert!(matches!(err, TableError::NoTable { .. }));
+    assert_eq!(err.to_string(), format!("{}: no runs.parquet in this folder", dir.display()));
+    assert!(matches!(ResultsTable::open(&dir.join("nope")), Err(TableError::NotFound { .. })));
+    let junk = dir.join("junk.parquet");
+    std::fs::write(&junk, "not parquet").unwrap();
+    let err = ResultsTable::open(&junk).unwrap_err().to_string();
+    assert!(err.starts_with(&format!("{}: not a Parquet file", junk.display())), "{err}");
+
+    // A trace is Parquet, but not a results table.
+    let trace = dir.join("trace.parquet");
+    let out = wmr(&["run", "--set", "solver.duration=0.1", "--trace", trace.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let err = ResultsTable::open(&trace).unwrap_err().to_string();
+    assert_eq!(
+        err,
+        format!(
+            "{}: not a wmr results table (missing columns: index, run_id, block, preset, trajectory, status)",
+            trace.display()
+        )
+    );
+}
+
+#[test]
+fn interruption_comes_from_the_status_metadata() {
+    let dir = temp_dir("interrupted");
+    write_table(&dir, "x", &ROWS[..4], 10, Some("interrupted"));
+    let table = ResultsTable::open(&dir).unwrap();
+    assert_eq!(table.completeness, Completeness::Interrupted { rows: 4, runs: 10 });
+    write_table(&dir, "x", &ROWS[..4], 4, Some("complete"));
+    assert_eq!(ResultsTable::open(&dir).unwrap().completeness, Completeness::Complete);
+    write_table(&dir, "x", &ROWS[..4], 4, None);
+    assert_eq!(ResultsTable::open(&dir).unwrap().completeness, Completeness::Complete);
+    write_table(&dir, "x", &ROWS[..4], 4, Some("half"));
+    let err = ResultsTable::open(&dir).unwrap_err().to_string();
+    assert!(err.ends_with("metadata `wmr.status` = \"half\": expected `complete` or `interrupted`"), "{err}");
+
+    write_table(&dir, "x", &ROWS[..4], 10, Some("interrupted"));
+    let out = wmr(&["best", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains(&format!(
+            "warning: {} is an interrupted sweep (4 of 10 runs); resume it before trusting its best values",
+            dir.display()
+        )),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn best_ranks_ties_by_index_and_never_ranks_nan_or_nulls() {
+    let (_dir, table) = made_table("best");
+    let result = best(&table, &query("ise_x_post", 10, &[], &[])).unwrap();
+    assert_eq!(result.groups.len(), 1);
+    let order: Vec<u64> = result.groups[0].rows.iter().map(|r| r.index).collect();
+    assert_eq!(order, [8, 3, 1, 2, 6, 0], "ties (1, 2) by index; NaN (4) and null (7) never ranked");
+    let ranks: Vec<usize> = result.groups[0].rows.iter().map(|r| r.rank).collect();
+    assert_eq!(ranks, [1, 2, 3, 4, 5, 6]);
+    assert_eq!(result.excluded, Excluded { diverged: 1, failed: 1, without_value: 2 });
+
+    let top2 = best(&table, &query("ise_x_post", 2, &[], &[])).unwrap();
+    assert_eq!(top2.groups[0].rows.iter().map(|r| r.index).collect::<Vec<_>>(), [8, 3]);
+    assert_eq!(top2.groups[0].candidates, 6);
+}
+
+#[test]
+fn best_groups_and_filters() {
+    let (_dir, table) = made_table("group");
+    let result = best(&table, &query("ise_x_post", 1, &["preset", "trajectory"], &[])).unwrap();
+    let got: Vec<(Vec<Cell>, u64)> = result.groups.iter().map(|g| (g.key.clone(), g.rows[0].index)).collect();
+    let key = |p: &str, t: &str| vec![Cell::Text(p.into()), Cell::Text(t.into())];
+    assert_eq!(
+        got,
+        [
+            (key("ismc", "circle"), 0),
+            (key("fosmc-sta", "circle"), 3),
+            (key("ismc", "eight"), 6),
+            (key("fosmc-sta", "eight"), 8)
+        ]
+    );
+    // Grouping by a swept parameter.
+    let by_alpha = best(&table, &query("ise_x_post", 5, &["surface_alpha"], &[])).unwrap();
+    let keys: Vec<Cell> = by_alpha.groups.iter().map(|g| g.key[0].clone()).collect();
+    assert_eq!(keys, [Cell::Float(0.0), Cell::Float(0.3), Cell::Float(0.5), Cell::Float(0.7)]);
+    assert_eq!(by_alpha.groups[2].rows.iter().map(|r| r.index).collect::<Vec<_>>(), [8, 2]);
+
+    let filtered =
+        best(&table, &query("ise_x_post", 10, &[], &["surface_alpha>=0.5", "trajectory=circle", "preset!=ismc"]))
+            .unwrap();
+    assert_eq!(filtered.groups[0].rows.iter().map(|r| r.index).collect::<Vec<_>>(), [3, 2]);
+    assert_eq!(filtered.excluded, Excluded { diverged: 1, failed: 0, without_value: 1 });
+    let lt = best(&table, &query("ise_x_post", 10, &[], &["surface_alpha<0.5", "surface_alpha<=0.3"])).unwrap();
+    assert_eq!(lt.groups[0].rows.iter().map(|r| r.index).collect::<Vec<_>>(), [1, 6, 0]);
+    let gt = best(&table, &query("ise_x_post", 10, &[], &["surface_alpha>0.5"])).unwrap();
+    assert_eq!(gt.groups[0].rows.iter().map(|r| r.index).collect::<Vec<_>>(), [3]);
+
+    // An explicit status filter replaces the default: diverged rows have no value.
+    let diverged = best(&table, &query("ise_x_post", 10, &[], &["status=diverged"])).unwrap();
+    assert!(diverged.groups.is_empty());
+    assert_eq!(diverged.excluded, Excluded { diverged: 0, failed: 0, without_value: 1 });
+    let any = best(&table, &query("ise_x", 10, &[], &["status!=failed"])).unwrap();
+    assert_eq!(any.groups[0].rows.len(), 7, "ise_x exists for every ok row, NaN for row 4");
+    assert_eq!(any.excluded.without_value, 2);
+}
+
+#[test]
+fn best_refuses_unknown_names_and_mistyped_filters() {
+    let (_dir, table) = made_table("errors");
+    let err = best(&table, &query("ise_z", 1, &[], &[])).unwrap_err();
+    assert!(matches!(err, QueryError::UnknownMetric { .. }));
+    assert!(err.to_string().starts_with("unknown metric `ise_z`; metrics: ise_x, iae_x, itae_x, "), "{err}");
+    let err = best(&table, &query("ise_x", 1, &[], &["alpha=0.5"])).unwrap_err().to_string();
+    assert!(err.starts_with("--where \"alpha=0.5\": unknown column `alpha`; columns: index, run_id, block,"), "{err}");
+    assert!(err.contains("surface_alpha"), "{err}");
+    let err = best(&table, &query("ise_x", 1, &["alpha"], &[])).unwrap_err().to_string();
+    assert!(err.starts_with("--group-by: unknown column `alpha`"), "{err}");
+    let err = best(&table, &query("ise_x", 1, &[], &["preset<ismc"])).unwrap_err().to_string();
+    assert_eq!(err, "--where \"preset<ismc\": column `preset` holds text; expected = or !=");
+    let err = best(&table, &query("ise_x", 1, &[], &["surface_alpha=high"])).unwrap_err().to_string();
+    assert_eq!(
+        err,
+        "--where \"surface_alpha=high\": column `surface_alpha` holds numbers; expected a number after the operator"
+    );
+    assert_eq!(best(&table, &query("ise_x", 0, &[], &[])).unwrap_err(), QueryError::ZeroK);
+}
+
+#[test]
+fn best_prints_text_json_and_csv() {
+    let (dir, _table) = made_table("bestcli");
+    let d = dir.to_str().unwrap();
+    let out = wmr(&["best", d, "-k", "2", "--group-by", "trajectory"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    let lines: Vec<&str> = text.lines().collect();
+    assert!(lines[0].contains("best 2 by ise_x_post (lower is better) per trajectory (2 groups), where status=ok"));
+    let header: Vec<&str> = lines[2].split_whitespace().collect();
+    assert_eq!(header, ["rank", "ise_x_post", "trajectory", "surface_alpha", "preset", "index", "run_id"]);
+    let first: Vec<&str> = lines[3].split_whitespace().collect();
+    assert_eq!(first, ["1", "0.5", "circle", "0.7", "fosmc-sta", "3", "000000000000abc3"]);
+    assert_eq!(lines.len(), 3 + 4 + 2, "{text}");
+    assert_eq!(*lines.last().unwrap(), "excluded: 1 diverged, 1 failed, 2 without a value");
+
+    let out = wmr(&["best", d, "--format", "json", "--metric", "pos_err_final", "-k", "1"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let json: Value = serde_json::from_str(&stdout(&out)).unwrap();
+    assert_eq!(json["direction"], "lower");
+    assert_eq!(json["rows"][0]["index"], 7);
+    assert_eq!(json["rows"][0]["pos_err_final"], 0.0);
+    assert_eq!(json["excluded"]["without_value"], 1, "row 7 has pos_err_final = 0, only the NaN row lacks one");
+
+    let out = wmr(&["best", d, "--format", "csv", "-k", "3", "--where", "preset=fosmc-sta"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(
+        stdout(&out),
+        "rank,ise_x_post,surface_alpha,preset,trajectory,index,run_id\n\
+         1,0.25,0.5,fosmc-sta,eight,8,000000000000abc8\n\
+         2,0.5,0.7,fosmc-sta,circle,3,000000000000abc3\n\
+         3,1.0,0.3,fosmc-sta,circle,1,000000000000abc1\n"
+    );
+
+    let out = wmr(&["best", d, "--metric", "ise_z"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).starts_with("wmr: unknown metric `ise_z`; metrics: ise_x, iae_x,"), "{}", stderr(&out));
+    assert!(stdout(&out).is_empty());
+    let out = wmr(&["best", d, "--where", "surface_alpha~1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--where \"surface_alpha~1\": expected COLUMN=VALUE"), "{}", stderr(&out));
+}
+
+/// Writes a table of `rows` (spec text `spec`) into a fresh folder `name`.
+fn table_dir(name: &str, spec: &str, rows: &[Made]) -> PathBuf {
+    let dir = temp_dir(name);
+    write_table(&dir, spec, rows, rows.len(), None);
+    dir
+}
+
+fn with_value(index: usize, value: Option<f64>, status: Status) -> Vec<Made> {
+    let mut rows: Vec<Made> = ROWS.iter().map(|r| made(r.preset, r.trajectory, r.alpha, r.status, r.value)).collect();
+    rows[index].value = value;
+    rows[index].status = status;
+    rows
+}
+
+#[test]
+fn check_passes_on_its_own_update_and_fails_on_a_worse_result() {
+    let base_dir = table_dir("check-base", "name = \"made\"\n", &ROWS);
+    let file = base_dir.join("baseline.toml");
+    let (b, f) = (base_dir.to_str().unwrap(), file.to_str().unwrap());
+    let out = wmr(&["check", b, "--baseline", f, "--update"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stdout(&out).contains("4 groups by preset, trajectory, 100 metric values"), "{}", stdout(&out));
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert!(text.contains("key = { preset = \"fosmc-sta\", trajectory = \"circle\" }\nmax_diverged = 1\n"), "{text}");
+    assert!(text.contains("ise_x_post = { best = 0.5, direction = \"lower\" }"), "{text}");
+    assert!(text.contains("ise_y_post = { no_value = true, direction = \"lower\" }"), "{text}");
+
+    let out = wmr(&["check", b, "--baseline", f]);
+    assert_eq!(out.status.code(), Some(0), "{}{}", stdout(&out), stderr(&out));
+    assert!(stdout(&out).ends_with("check passed: 0 regressions, 0 improvement(s)\n"), "{}", stdout(&out));
+
+    // Row 3 holds the best ise_x_post of fosmc-sta on the circle: make it worse.
+    let worse = table_dir("check-worse", "name = \"made\"\n", &with_value(3, Some(0.6), Done));
+    let out = wmr(&["check", worse.to_str().unwrap(), "--baseline", f]);
+    assert_eq!(out.status.code(), Some(1), "{}{}", stdout(&out), stderr(&out));
+    let text = stdout(&out);
+    let line = text.lines().find(|l| l.contains("ise_x_post")).unwrap_or_else(|| panic!("{text}"));
+    let cells: Vec<&str> = line.split_whitespace().collect();
+    assert_eq!(
+        cells,
+        ["regression", "preset=fosmc-sta,", "trajectory=circle", "ise_x_post", "0.5", "0.6", "+20.000%", "5.00001e-7"]
+    );
+    assert!(text.ends_with("check failed: 3 regression(s), 0 improvement(s)\n"), "{text}");
+
+    // Better beyond tolerance is an improvement, not a failure.
+    let better = table_dir("check-better", "name = \"made\"\n", &with_value(3, Some(0.4), Done));
+    let out = wmr(&["check", better.to_str().unwrap(), "--baseline", f]);
+    assert_eq!(out.status.code(), Some(0), "{}", stdout(&out));
+    assert!(stdout(&out).contains("improvement  preset=fosmc-sta, trajectory=circle  ise_x_post"), "{}", stdout(&out));
+    assert!(stdout(&out).contains("check passed: 0 regressions, 3 improvement(s) (--update records them)"));
+
+    // Within tolerance: a change in the last digits passes.
+    let close = table_dir("check-close", "name = \"made\"\n", &with_value(3, Some(0.5 * (1.0 + 1e-9)), Done));
+    let out = wmr(&["check", close.to_str().unwrap(), "--baseline", f]);
+    assert_eq!(out.status.code(), Some(0), "{}", stdout(&out));
+    assert!(stdout(&out).contains("0 improvement(s)"), "{}", stdout(&out));
+
+    // Loosened tolerances in the file survive --update and let the worse result pass.
+    let loose = text_replace(
+        &file,
+        "ise_x_post = { best = 0.5, direction = \"lower\" }",
+        "ise_x_post = { best = 0.5, direction = \"lower\", rtol = 0.5 }",
+    );
+    std::fs::write(&file, loose).unwrap();
+    let out = wmr(&["check", b, "--baseline", f, "--update"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert!(text.contains("ise_x_post = { best = 0.5, direction = \"lower\", rtol = 0.5 }"), "{text}");
+    let out = wmr(&["check", worse.to_str().unwrap(), "--baseline", f]);
+    assert!(stdout(&out).ends_with("check failed: 2 regression(s), 0 improvement(s)\n"), "{}", stdout(&out));
+}
+
+fn text_replace(path: &Path, from: &str, to: &str) -> String {
+    let text = std::fs::read_to_string(path).unwrap();
+    assert!(text.contains(from), "{text}");
+    text.replace(from, to)
+}
+
+#[test]
+fn check_fails_on_missing_groups_more_divergence_and_refuses_another_spec() {
+    let base_dir = table_dir("check2-base", "name = \"made\"\n", &ROWS);
+    let file = base_dir.join("baseline.toml");
+    let f = file.to_str().unwrap();
+    assert!(wmr(&["check", base_dir.to_str().unwrap(), "--baseline", f, "--update"]).status.success());
+    let before = std::fs::read_to_string(&file).unwrap();
+
+    // Without the fosmc-sta runs on the eight: the group is missing and the count differs.
+    let fewer: Vec<Made> = with_value(0, Some(3.0), Done).into_iter().take(8).collect();
+    let dir = table_dir("check2-missing", "name = \"made\"\n", &fewer);
+    let out = wmr(&["check", dir.to_str().unwrap(), "--baseline", f]);
+    assert_eq!(out.status.code(), Some(1));
+    let text = stdout(&out);
+    let table_line: Vec<&str> = text.lines().find(|l| l.contains("(table)")).unwrap().split_whitespace().collect();
+    assert_eq!(table_line, ["regression", "(table)", "runs", "10", "8"]);
+    let group_line: Vec<&str> =
+        text.lines().find(|l| l.contains("trajectory=eight  group")).unwrap().split_whitespace().collect();
+    assert_eq!(group_line, ["regression", "preset=fosmc-sta,", "trajectory=eight", "group", "present", "missing"]);
+
+    // One more diverged run in a group than the baseline allows.
+    let dir = table_dir("check2-diverged", "name = \"made\"\n", &with_value(6, None, Diverged));
+    let out = wmr(&["check", dir.to_str().unwrap(), "--baseline", f]);
+    assert_eq!(out.status.code(), Some(1));
+    let text = stdout(&out);
+    let line: Vec<&str> = text.lines().find(|l| l.contains(" diverged ")).unwrap().split_whitespace().collect();
+    assert_eq!(line, ["regression", "preset=ismc,", "trajectory=eight", "diverged", "≤", "0", "1"]);
+    let line: Vec<&str> = text.lines().find(|l| l.contains(" ise_x_post ")).unwrap().split_whitespace().collect();
+    assert_eq!(line, ["regression", "preset=ismc,", "trajectory=eight", "ise_x_post", "2", "no", "value"]);
+
+    // Another spec is refused (exit 2, nothing written), unless allowed.
+    let other = table_dir("check2-other", "name = \"other\"\n", &ROWS);
+    let out = wmr(&["check", other.to_str().unwrap(), "--baseline", f]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(
+        err.starts_with(&format!("wmr: {}: made from another sweep spec than {f} (spec sha256 ", other.display())),
+        "{err}"
+    );
+    assert!(err.trim_end().ends_with("; pass --allow-other-spec to check anyway"), "{err}");
+    assert!(stdout(&out).is_empty());
+    let out = wmr(&["check", other.to_str().unwrap(), "--baseline", f, "--allow-other-spec"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stdout(&out));
+    assert!(stdout(&out).contains("note: the results come from another sweep spec"), "{}", stdout(&out));
+
+    // A baseline from an interrupted sweep is refused and the file left alone.
+    let dir = temp_dir("check2-interrupted");
+    write_table(&dir, "name = \"made\"\n", &ROWS[..4], 10, Some("interrupted"));
+    let out = wmr(&["check", dir.to_str().unwrap(), "--baseline", f, "--update"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("an interrupted sweep (4 of 10 runs); resume it before making a baseline"),
+        "{}",
+        stderr(&out)
+    );
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), before);
+
+    // A broken baseline names the key.
+    std::fs::write(&file, before.replacen("rtol = 1e-6", "rtol = \"tight\"", 1)).unwrap();
+    let out = wmr(&["check", base_dir.to_str().unwrap(), "--baseline", f]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(stderr(&out), format!("wmr: {f}: key `defaults.rtol`: expected a number\n"));
+}
+
+#[test]
+fn compare_finds_a_planted_difference() {
+    use wmr_runner::compare::{CompareError, Join, compare};
+    let a_dir = table_dir("cmp-a", "name = \"made\"\n", &ROWS);
+    // Row 3 changes by 1e-9 relative, row 8 by 10 %, row 0 diverges, and B has an extra run.
+    let mut rows = with_value(3, Some(0.5 * (1.0 + 1e-9)), Done);
+    rows[8].value = Some(0.275);
+    rows[0].status = Diverged;
+    rows.push(made("ismc", "circle", 0.0, Done, Some(1.0)));
+    let b_dir = table_dir("cmp-b", "name = \"made\"\n", &rows);
+    let (a, b) = (ResultsTable::open(&a_dir).unwrap(), ResultsTable::open(&b_dir).unwrap());
+    let c = compare(&a, &b, Join::RunIdAndIndex, false).unwrap();
+    assert_eq!(c.matched, 10);
+    assert_eq!((c.only_a.len(), c.only_b.len()), (0, 1));
+    assert_eq!(c.only_b[0].index, 10);
+    assert_eq!(c.status_changes.len(), 1);
+    assert_eq!(
+        (c.status_changes[0].run.index, c.status_changes[0].a.as_str(), c.status_changes[0].b.as_str()),
+        (0, "ok", "diverged")
+    );
+    assert_eq!(c.differing_runs, 2);
+    let ise = c.metrics.iter().find(|m| m.metric == "ise_x_post").unwrap();
+    assert_eq!(ise.differing, 2);
+    assert_eq!(ise.at.as_ref().unwrap().index, 8);
+    assert!((ise.max_rel - 0.025 / 0.275).abs() < 1e-12, "{}", ise.max_rel);
+    assert_eq!(ise.values, Some((Some(0.25), Some(0.275))));
+    let effort = c.metrics.iter().find(|m| m.metric == "effort").unwrap();
+    assert_eq!((effort.differing, effort.max_rel), (0, 0.0));
+
+    // Joined on the index alone, every run of A has a partner.
+    assert_eq!(compare(&a, &b, Join::Index, false).unwrap().matched, 10);
+
+    let out = wmr(&["compare", a_dir.to_str().unwrap(), b_dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(text.contains("joined on run_id and index: 10 runs in both, 0 only in A, 1 only in B"), "{text}");
+    assert!(text.contains("status changed: 1\n  #0 000000000000abc0 (ismc, circle): ok -> diverged\n"), "{text}");
+    assert!(text.contains("runs with a metric differing: 2 of 9"), "{text}");
+    let line: Vec<&str> = text.lines().find(|l| l.starts_with("ise_x_post ")).unwrap().split_whitespace().collect();
+    assert_eq!(
+        line,
+        ["ise_x_post", "9.091e-2", "2", "0.25", "0.275", "#8", "000000000000abc8", "(fosmc-sta,", "eight)"]
+    );
+
+    // Tables of different specs are refused unless allowed.
+    let other = table_dir("cmp-other", "name = \"other\"\n", &ROWS);
+    let o = ResultsTable::open(&other).unwrap();
+    assert!(matches!(compare(&a, &o, Join::RunIdAndIndex, false), Err(CompareError::OtherSpec { .. })));
+    let c = compare(&a, &o, Join::Index, true).unwrap();
+    assert!(!c.same_spec && c.differing_runs == 0 && c.matched == 10);
+    let out = wmr(&["compare", a_dir.to_str().unwrap(), other.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("come from different sweep specs (spec sha256 "), "{}", stderr(&out));
+    let out = wmr(&["compare", a_dir.to_str().unwrap(), b_dir.to_str().unwrap(), "--format", "json"]);
+    let json: Value = serde_json::from_str(&stdout(&out)).unwrap();
+    assert_eq!(json["only_b"][0]["index"], 10);
+    assert_eq!(json["status_changes"][0]["b"], "diverged");
+}
+
+fn smoke_results(name: &str) -> PathBuf {
+    let dir = temp_dir(name);
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/../../sweeps/smoke.toml");
+    let out = wmr(&["sweep", spec, "--out", dir.to_str().unwrap(), "--threads", "2", "--quiet"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    dir
+}
+
+#[test]
+fn report_of_the_smoke_sweep_has_every_section() {
+    let dir = smoke_results("report");
+    let html_path = dir.join("page.html");
+    let out = wmr(&["report", dir.to_str().unwrap(), "--out", html_path.to_str().unwrap(), "--runs", "best,worst,#3"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stdout(&out).starts_with(&format!("wrote {}", html_path.display())), "{}", stdout(&out));
+    let html = std::fs::read_to_string(&html_path).unwrap();
+    for (id, title) in wmr_runner::report::SECTIONS {
+        assert!(html.contains(&format!("<section id=\"{id}\">\n<h2>{}</h2>", title)), "section {id}");
+    }
+    // Self-contained: no scripts, no external resources.
+    for banned in ["<script", "src=\"http", "href=\"http", "@import", "url(http"] {
+        assert!(!html.contains(banned), "{banned}");
+    }
+    // The paper tables: every controller on every reference, the best of each column marked.
+    for label in ["ISMC", "ISMC+ERA", "ISMC+STA", "FOSMC+STA"] {
+        assert!(html.contains(&format!("</span>{label}</td>")), "{label}");
+    }
+    let paper = &html[html.find("id=\"paper-table\"").unwrap()..html.find("id=\"paper-table-post\"").unwrap()];
+    assert_eq!(paper.matches("<h3>").count(), 3, "one table per reference");
+    assert_eq!(paper.matches("class=\"best\"").count(), 3 * 6, "one best per column");
+    // Parameter plots with units on the axes, heatmaps, re-simulated runs.
+    let params = &html[html.find("id=\"parameters\"").unwrap()..html.find("id=\"heatmaps\"").unwrap()];
+    assert!(params.contains("surface_lambda_v (1/s^(1−α))"), "axis label with unit");
+    assert!(params.matches("<svg").count() >= 9, "{}", params.matches("<svg").count());
+    let maps = &html[html.find("id=\"heatmaps\"").unwrap()..html.find("id=\"fault-response\"").unwrap()];
+    assert!(maps.contains("<pattern id=\"hatch-0\""), "diverged cells have a pattern");
+    assert!(maps.contains("every run of the cell diverged"), "legend of the diverged region");
+    let fault = &html[html.find("id=\"fault-response\"").unwrap()..html.find("id=\"runs\"").unwrap()];
+    assert_eq!(fault.matches("<svg").count(), 6, "error and torque on each of three references");
+    let runs = &html[html.find("id=\"runs\"").unwrap()..];
+    assert_eq!(runs.matches("<h3 id=\"run-").count(), 3);
+    assert!(runs.contains("<h3 id=\"run-3\">"));
+    assert_eq!(runs.matches("<svg").count(), 3 * 6, "six figures per run");
+    for caption in ["XY path against the reference", "wheel torques", "fault φ_v (solid) and its estimate"] {
+        assert!(runs.contains(caption), "{caption}");
+    }
+    assert!(!html.contains("cannot re-simulate"), "every run rebuilds with the same run id");
+
+    // Bad choices are refused and nothing is written.
+    let bad = dir.join("bad.html");
+    let out = wmr(&["report", dir.to_str().unwrap(), "--out", bad.to_str().unwrap(), "--runs", "nonesuch"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--runs `nonesuch`: expected best, worst, a run id or #INDEX"), "{}", stderr(&out));
+    let out = wmr(&["report", dir.to_str().unwrap(), "--out", bad.to_str().unwrap(), "--metric", "ise_z"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).starts_with("wmr: --metric: unknown metric `ise_z`"), "{}", stderr(&out));
+    assert!(!bad.exists());
+}
+
+#[test]
+fn run_from_a_table_reproduces_the_row_and_refuses_another_scenario() {
+    let dir = smoke_results("runfrom");
+    let table = ResultsTable::open(&dir).unwrap();
+    let d = dir.to_str().unwrap();
+    for (args, row) in [(vec!["--index", "25"], 25), (vec!["--run-id", table.run_id(40)], 40)] {
+        let mut cmd = vec!["run", "--from", d, "--json"];
+        cmd.extend(args);
+        let out = wmr(&cmd);
+        assert!(out.status.success(), "{}", stderr(&out));
+        assert!(stderr(&out).contains(&format!("wmr: run #{row} ({})", table.run_id(row))), "{}", stderr(&out));
+        let json: Value = serde_json::from_str(&stdout(&out)).unwrap();
+        assert_eq!(json["run_id"], table.run_id(row));
+        // The same simulation; JSON text parsed back may differ in the last bit.
+        for m in wmr_model::METRICS {
+            let (got, want) = (json[m.name].as_f64(), table.float(m.name).unwrap()[row]);
+            assert_eq!(got.is_some(), want.is_some(), "{} of row {row}", m.name);
+            if let (Some(g), Some(w)) = (got, want) {
+                assert!((g - w).abs() <= 1e-15 * w.abs(), "{} of row {row}: {g} vs {w}", m.name);
+            }
+        }
+    }
+    // --set applies on top of the rebuilt scenario.
+    let out = wmr(&["run", "--from", d, "--index", "25", "--set", "solver.duration=2", "--json"]);
+    let json: Value = serde_json::from_str(&stdout(&out)).unwrap();
+    assert_eq!(json["end_time"], 2.0);
+    assert_ne!(json["run_id"], table.run_id(25));
+
+    let out = wmr(&["run", "--from", d, "--index", "480"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(stderr(&out), format!("wmr: {d}: no run with index 480 (the table has 48 rows)\n"));
+    let out = wmr(&["run", "--from", d, "--run-id", "feedfacefeedface"]);
+    assert_eq!(stderr(&out), format!("wmr: {d}: no run with id `feedfacefeedface`\n"));
+    let out = wmr(&["run", "--from", d]);
+    assert_eq!(stderr(&out), format!("wmr: --from {d}: expected --run-id ID or --index N to choose the run\n"));
+
+    // A table whose run ids do not match what this build makes of its spec is refused.
+    let made_dir = temp_dir("runfrom-made");
+    let spec =
+        "name = \"made\"\n[base]\nsolver.duration = 0.5\n[grid]\n\"surface.alpha\" = { linspace = [0.1, 0.9, 10] }\n";
+    write_table(&made_dir, spec, &ROWS, ROWS.len(), None);
+    let out = wmr(&["run", "--from", made_dir.to_str().unwrap(), "--index", "2"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(
+        err.starts_with(&format!(
+            "wmr: {}: run 2 was `000000000000abc2` when the table was made but rebuilds as `",
+            made_dir.display()
+        )),
+        "{err}"
+    );
+    assert!(err.trim_end().ends_with("the scenarios differ, so it cannot be reproduced"), "{err}");
+}
