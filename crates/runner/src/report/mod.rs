@@ -209,7 +209,10 @@ impl Axis {
         if u.len() < 2 {
             return None;
         }
-        if u.len() <= Self::MAX_EXACT || u.len() <= 40 && Self::is_grid(&u) {
+        // A grid stays exact even with one value beside it: the α = 0 that integral presets
+        // resolve to, when they share a table with a fractional α axis.
+        let grid = Self::is_grid(&u) || Self::is_grid(&u[1..]) || Self::is_grid(&u[..u.len() - 1]);
+        if u.len() <= Self::MAX_EXACT || u.len() <= 41 && grid {
             let labels = u.iter().map(|&v| format_number(v)).collect();
             return Some(Axis { centers: u.clone(), labels, edges: None, exact: u });
         }
@@ -223,6 +226,9 @@ impl Axis {
 
     /// Evenly spaced values (a linspace axis) stay exact up to 40 values.
     fn is_grid(u: &[f64]) -> bool {
+        if u.len() < 2 {
+            return false;
+        }
         let step = (u[u.len() - 1] - u[0]) / (u.len() - 1) as f64;
         u.windows(2).all(|w| ((w[1] - w[0]) - step).abs() <= 1e-9 * step.abs().max(1.0))
     }
@@ -1231,6 +1237,8 @@ mod tests {
         assert_eq!(a.position(0.3), None);
         let lin: Vec<f64> = (0..37).map(|k| 0.05 + 0.025 * f64::from(k)).collect();
         assert_eq!(Axis::of(lin.iter().copied()).unwrap().len(), 37, "a linspace axis stays exact");
+        let with_zero = std::iter::once(0.0).chain(lin.iter().copied());
+        assert_eq!(Axis::of(with_zero).unwrap().len(), 38, "and so with the α = 0 of integral presets");
         let random: Vec<f64> = (0..50).map(|k| f64::from(k * k)).collect();
         let b = Axis::of(random.iter().copied()).unwrap();
         assert_eq!(b.len(), Axis::BINS);
