@@ -89,7 +89,7 @@ macro_rules! metrics {
         /// disabled, or onset at or after the end).
         #[derive(Debug, Clone, Copy, PartialEq, Default)]
         pub struct Metrics {
-            $( #[doc = $doc] pub $field: kind!($kind), )*
+            $( #[doc = concat!("`", $doc, "`")] pub $field: kind!($kind), )*
         }
 
         /// Every metric, in the order of [`Metrics::values`] (the column order).
