@@ -293,3 +293,23 @@ fn params_lists_every_path_with_default_unit_and_meaning() {
     let onset = text.lines().find(|l| l.starts_with("fault.onset ")).unwrap();
     assert!(onset.contains(" 10.0 ") && onset.contains(" s ") && onset.contains("fault onset T_f"), "{onset}");
 }
+
+#[test]
+fn plot_writes_the_figure_set_as_svg_and_keeps_existing_files() {
+    let dir = temp_dir("plot");
+    let out = dir.join("figures");
+    let args = ["plot", "--preset", "ismc-sta", "--set", "solver.duration=12", "--out", out.to_str().unwrap()];
+    let o = wmr(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for name in ["path", "errors", "velocity-errors", "torques", "fault-v", "fault-omega"] {
+        let svg = std::fs::read_to_string(out.join(format!("{name}.svg"))).unwrap();
+        assert!(svg.starts_with("<svg") && svg.contains("</svg>"), "{name}");
+        assert!(svg.contains("t (s)") || name == "path", "{name}: a time axis with its unit");
+    }
+    assert!(std::fs::read_to_string(out.join("errors.svg")).unwrap().contains("fault"), "the onset is marked");
+    let again = wmr(&args);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(stderr(&again).contains("the file exists; pass --force"), "{}", stderr(&again));
+    assert!(wmr(&[&args[..], &["--force"]].concat()).status.success());
+    let _ = std::fs::remove_dir_all(&dir);
+}

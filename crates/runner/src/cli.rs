@@ -34,6 +34,8 @@ pub enum Command {
     Plan(PlanArgs),
     /// List every scenario parameter with its default value.
     Params,
+    /// Simulate one scenario (the flags of `run`) and write the paper's figure set as SVG.
+    Plot(PlotArgs),
     /// Show the best runs of a results table by a metric, optionally per group.
     Best(BestArgs),
     /// Compare the best values of a results table with a baseline file; exit 1 on a
@@ -84,6 +86,18 @@ pub struct RunArgs {
     /// The run index of the row to re-simulate (with --from).
     #[arg(long, value_name = "N", requires = "from")]
     pub index: Option<u64>,
+}
+
+/// Arguments of `wmr plot`.
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// The scenario, as for `wmr run`.
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// Folder for the SVG files (path.svg, errors.svg, velocity-errors.svg, torques.svg,
+    /// fault-v.svg, fault-omega.svg).
+    #[arg(long, value_name = "DIR", default_value = "plots")]
+    pub out: PathBuf,
 }
 
 /// Arguments of `wmr sweep`.

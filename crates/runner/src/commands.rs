@@ -15,7 +15,7 @@ use wmr_runner::simulation::{Status, Trace, Workspace, simulate_with_probe};
 use wmr_runner::sweep::design::Distribution;
 use wmr_runner::sweep::{BlockKind, Sweep};
 
-use crate::cli::{Cli, Command, PlanArgs, RunArgs};
+use crate::cli::{Cli, Command, PlanArgs, PlotArgs, RunArgs};
 use crate::progress::human;
 
 /// Runs the chosen subcommand.
@@ -25,6 +25,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Sweep(args) => crate::sweep_command::sweep(args),
         Command::Plan(args) => plan(args),
         Command::Params => params(),
+        Command::Plot(args) => plot(args),
         Command::Best(args) => crate::analysis::best(args),
         Command::Check(args) => crate::analysis::check(args),
         Command::Compare(args) => crate::analysis::compare(args),
@@ -208,6 +209,35 @@ pub fn describe_plan(sweep: &Sweep, show: usize) -> Result<String> {
         writeln!(out, "  #{i} [{}] {}", sweep.blocks[p.block].name, s.join(" "))?;
     }
     Ok(out)
+}
+
+fn plot(args: PlotArgs) -> Result<ExitCode> {
+    let scenario = if args.run.from.is_some() {
+        crate::analysis::scenario_from_results(&args.run)?
+    } else {
+        scenario_from(&args.run)?
+    };
+    // About 3000 points per curve, whatever the run's length.
+    let every = (scenario.solver.steps() / 3000).max(1);
+    let mut trace = Trace::new(every);
+    let record = simulate_with_probe(&scenario, &mut Workspace::default(), &mut trace);
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    for (name, svg, caption) in wmr_runner::report::figure_set(&scenario, &trace) {
+        let path = args.out.join(format!("{name}.svg"));
+        if path.exists() && !args.run.force {
+            bail!("{}: the file exists; pass --force to replace it", path.display());
+        }
+        std::fs::write(&path, svg).with_context(|| format!("cannot write {}", path.display()))?;
+        println!("{}  {caption}", path.display());
+    }
+    eprintln!(
+        "wmr: {} on {}: {} ({} s simulated)",
+        scenario.preset.label(),
+        scenario.trajectory,
+        record.status.as_str(),
+        record.end_time
+    );
+    Ok(if record.status == Status::Failed { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
 fn params() -> Result<ExitCode> {

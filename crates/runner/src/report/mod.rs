@@ -1080,8 +1080,6 @@ fn runs_section(ctx: &mut Ctx<'_>, chosen: &[(String, usize)]) -> String {
     if chosen.is_empty() {
         s.push_str("<p class=\"note\">No run chosen (no completed run has a value of the metric).</p>\n");
     }
-    let dark = viridis(0.0);
-    let mid = viridis(0.62);
     for (why, row) in chosen {
         let row = *row;
         let t = ctx.table;
@@ -1121,87 +1119,99 @@ fn runs_section(ctx: &mut Ctx<'_>, chosen: &[(String, usize)]) -> String {
             let _ = writeln!(s, "<p class=\"note\">{}</p>", escape(&note));
             ctx.notes.push(note);
         }
-        let time = column(&trace, "t");
-        let series = |name: &str| -> Vec<(f64, f64)> { time.iter().copied().zip(column(&trace, name)).collect() };
-        let marker = fault_marker(&scenario);
-        let panel = |title: &str, y_label: &str, lines: Vec<Line>| {
-            chart::render(&Chart {
-                title: title.into(),
-                x_label: "t (s)".into(),
-                y_label: y_label.into(),
-                lines,
-                markers: marker.clone(),
-                size: (420, 280),
-                ..Chart::default()
-            })
-        };
-        let dashed = |points, colour| Line { dashed: true, ..Line::new(points, colour) };
-        let xy = chart::render(&Chart {
-            title: "path (solid) and reference (dashed)".into(),
-            x_label: "x (m)".into(),
-            y_label: "y (m)".into(),
-            lines: vec![
-                dashed(column(&trace, "x_r").into_iter().zip(column(&trace, "y_r")).collect(), mid),
-                Line::new(column(&trace, "x").into_iter().zip(column(&trace, "y")).collect(), dark),
-            ],
-            equal_axes: true,
-            size: (420, 280),
-            ..Chart::default()
-        });
-        let figures = [
-            (xy, "XY path against the reference".to_owned()),
-            (
-                panel(
-                    "position errors",
-                    "error (m)",
-                    vec![Line::new(series("e_x"), dark), Line::new(series("e_y"), mid)],
-                ),
-                "e_x = x_r − x (dark), e_y = y_r − y (green)".to_owned(),
-            ),
-            (
-                panel(
-                    "velocity tracking errors",
-                    "error (m/s, rad/s)",
-                    vec![Line::new(series("e_v"), dark), Line::new(series("e_omega"), mid)],
-                ),
-                "e_v = v_c − v in m/s (dark), e_ω = ω_c − ω in rad/s (green)".to_owned(),
-            ),
-            (
-                panel(
-                    "wheel torques",
-                    "torque (N·m)",
-                    vec![
-                        Line { width: 1, ..Line::new(series("tau_right"), dark) },
-                        Line { width: 1, ..Line::new(series("tau_left"), mid) },
-                    ],
-                ),
-                "applied torque τ1 right (dark), τ2 left (green)".to_owned(),
-            ),
-            (
-                panel(
-                    "fault, v channel",
-                    "φ_v (m/s²)",
-                    vec![Line::new(series("phi_v"), dark), dashed(series("phi_hat_v"), mid)],
-                ),
-                "fault φ_v (solid) and its estimate φ̂_v (dashed)".to_owned(),
-            ),
-            (
-                panel(
-                    "fault, ω channel",
-                    "φ_ω (rad/s²)",
-                    vec![Line::new(series("phi_omega"), dark), dashed(series("phi_hat_omega"), mid)],
-                ),
-                "fault φ_ω (solid) and its estimate φ̂_ω (dashed)".to_owned(),
-            ),
-        ];
+        let figures = figure_set(&scenario, &trace);
         s.push_str("<div class=\"charts\">");
-        for (svg, caption) in figures {
+        for (_, svg, caption) in figures {
             let _ = write!(s, "<figure>{svg}<figcaption>{}</figcaption></figure>", escape(&caption));
         }
         s.push_str("</div>\n");
     }
     s.push_str("</section>\n");
     s
+}
+
+/// The paper's figure set of one simulation, as SVG charts: the XY path against the
+/// reference, the x and y errors, the v and ω tracking errors, both wheel torques, and
+/// the fault against its estimate on each channel, over time with the fault onset marked.
+/// Each entry is a file-friendly name, the SVG and a caption.
+pub fn figure_set(scenario: &Scenario, trace: &Trace) -> Vec<(&'static str, String, String)> {
+    let dark = viridis(0.0);
+    let mid = viridis(0.62);
+    let time = column(trace, "t");
+    let series = |name: &str| -> Vec<(f64, f64)> { time.iter().copied().zip(column(trace, name)).collect() };
+    let marker = fault_marker(scenario);
+    let panel = |title: &str, y_label: &str, lines: Vec<Line>| {
+        chart::render(&Chart {
+            title: title.into(),
+            x_label: "t (s)".into(),
+            y_label: y_label.into(),
+            lines,
+            markers: marker.clone(),
+            size: (420, 280),
+            ..Chart::default()
+        })
+    };
+    let dashed = |points, colour| Line { dashed: true, ..Line::new(points, colour) };
+    let xy = chart::render(&Chart {
+        title: "path (solid) and reference (dashed)".into(),
+        x_label: "x (m)".into(),
+        y_label: "y (m)".into(),
+        lines: vec![
+            dashed(column(trace, "x_r").into_iter().zip(column(trace, "y_r")).collect(), mid),
+            Line::new(column(trace, "x").into_iter().zip(column(trace, "y")).collect(), dark),
+        ],
+        equal_axes: true,
+        size: (420, 280),
+        ..Chart::default()
+    });
+    [
+        ("path", xy, "XY path against the reference".to_owned()),
+        (
+            "errors",
+            panel("position errors", "error (m)", vec![Line::new(series("e_x"), dark), Line::new(series("e_y"), mid)]),
+            "e_x = x_r − x (dark), e_y = y_r − y (green)".to_owned(),
+        ),
+        (
+            "velocity-errors",
+            panel(
+                "velocity tracking errors",
+                "error (m/s, rad/s)",
+                vec![Line::new(series("e_v"), dark), Line::new(series("e_omega"), mid)],
+            ),
+            "e_v = v_c − v in m/s (dark), e_ω = ω_c − ω in rad/s (green)".to_owned(),
+        ),
+        (
+            "torques",
+            panel(
+                "wheel torques",
+                "torque (N·m)",
+                vec![
+                    Line { width: 1, ..Line::new(series("tau_right"), dark) },
+                    Line { width: 1, ..Line::new(series("tau_left"), mid) },
+                ],
+            ),
+            "applied torque τ1 right (dark), τ2 left (green)".to_owned(),
+        ),
+        (
+            "fault-v",
+            panel(
+                "fault, v channel",
+                "φ_v (m/s²)",
+                vec![Line::new(series("phi_v"), dark), dashed(series("phi_hat_v"), mid)],
+            ),
+            "fault φ_v (solid) and its estimate φ̂_v (dashed)".to_owned(),
+        ),
+        (
+            "fault-omega",
+            panel(
+                "fault, ω channel",
+                "φ_ω (rad/s²)",
+                vec![Line::new(series("phi_omega"), dark), dashed(series("phi_hat_omega"), mid)],
+            ),
+            "fault φ_ω (solid) and its estimate φ̂_ω (dashed)".to_owned(),
+        ),
+    ]
+    .into()
 }
 
 #[cfg(test)]
