@@ -191,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"\nBest {basis} against {param} (per trajectory and preset):")
             groups = sorted({k[:2] for k in by_value})
             values = sorted({k[2] for k in by_value}, key=lambda v: (isinstance(v, str), v))
-            shown = values if len(values) <= 12 else values[:: max(1, len(values) // 12)]
+            shown = values if len(values) <= 12 else [values[round(i * (len(values) - 1) / 11)] for i in range(12)]
             print("  ".join([f"{param:>14}"] + [f"{t[:6]}/{label(p):>9}" for t, p in groups]))
             for v in shown:
                 cells = [fmt(by_value[(t, p, v)][SCORE]) if (t, p, v) in by_value else "—" for t, p in groups]
