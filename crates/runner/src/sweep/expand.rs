@@ -719,6 +719,9 @@ impl Sweep {
     /// cannot be overridden (the axis would silently win); every scenario is validated
     /// again.
     pub fn with_overrides(mut self, overrides: Vec<(ParamRef, ParamValue)>) -> Result<Self, SpecError> {
+        if overrides.is_empty() {
+            return Ok(self);
+        }
         let err = |block: &Block, axis: String, line: usize, message: String| SpecError {
             file: self.path.clone(),
             line: Some(line),
