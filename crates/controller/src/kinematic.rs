@@ -36,23 +36,34 @@ impl Parameters for KinematicGains {
     ];
 }
 
+/// The position error `[x_e, y_e]` in the robot's body frame (paper eq. 13).
+#[inline]
+fn body_error(m: &Measurement) -> [f64; 2] {
+    let (dx, dy) = (m.reference.x - m.pose[0], m.reference.y - m.pose[1]);
+    let [c, s] = m.heading;
+    [c * dx + s * dy, -s * dx + c * dy]
+}
+
 /// Pose error `[x_e, y_e, θ_e]` in the robot's body frame (paper eq. 13), `θ_e` wrapped
 /// to `(−π, π]`.
 #[inline]
 pub fn pose_error(m: &Measurement) -> [f64; 3] {
-    let [x, y, theta] = m.pose;
-    let (dx, dy) = (m.reference.x - x, m.reference.y - y);
-    let (s, c) = theta.sin_cos();
-    [c * dx + s * dy, -s * dx + c * dy, wrap_angle(m.reference.theta - theta)]
+    let [xe, ye] = body_error(m);
+    [xe, ye, wrap_angle(m.reference.theta - m.pose[2])]
 }
 
 /// Commanded velocities `η_c = [v_c, ω_c]` (paper eq. 15):
 /// `v_c = v_r cos θ_e + k1 x_e`, `ω_c = ω_r + k2 v_r y_e + k3 sin θ_e`.
+///
+/// `cos θ_e` and `sin θ_e` come from the headings' cosines and sines by the difference
+/// formulas (wrapping changes neither), without evaluating `θ_e` itself.
 #[inline]
 pub fn velocity_command(gains: &KinematicGains, m: &Measurement) -> [f64; 2] {
-    let [xe, ye, te] = pose_error(m);
+    let [xe, ye] = body_error(m);
+    let ([c, s], [cr, sr]) = (m.heading, m.reference.heading);
+    let (cos_e, sin_e) = (cr * c + sr * s, sr * c - cr * s);
     let (vr, wr) = (m.reference.v, m.reference.omega);
-    [vr * te.cos() + gains.k1 * xe, wr + gains.k2 * vr * ye + gains.k3 * te.sin()]
+    [vr * cos_e + gains.k1 * xe, wr + gains.k2 * vr * ye + gains.k3 * sin_e]
 }
 
 #[cfg(test)]
@@ -61,12 +72,12 @@ mod tests {
     use wmr_model::RefSample;
 
     fn measurement(pose: [f64; 3], reference: RefSample) -> Measurement {
-        Measurement { n: 0, t: 0.0, pose, velocity: [0.0; 2], reference }
+        Measurement::new(0, 0.0, pose, [0.0; 2], reference)
     }
 
     #[test]
     fn on_the_reference_the_command_is_the_reference_velocity() {
-        let r = RefSample { x: 1.0, y: 2.0, theta: 0.7 + 4.0 * std::f64::consts::TAU, v: 2.0, omega: 1.0 };
+        let r = RefSample::new(1.0, 2.0, 0.7 + 4.0 * std::f64::consts::TAU, 2.0, 1.0);
         let m = measurement([1.0, 2.0, 0.7], r);
         let e = pose_error(&m);
         assert!(e.iter().all(|v| v.abs() < 1e-12), "{e:?}");
@@ -75,9 +86,21 @@ mod tests {
     }
 
     #[test]
+    fn the_command_is_the_formula_in_theta_e() {
+        let gains = KinematicGains { k1: 3.0, k2: 7.0, k3: 2.0 };
+        for (theta, theta_r) in [(0.3, 0.5), (3.0, -3.0), (-1.0, 40.0), (0.0, std::f64::consts::PI)] {
+            let m = measurement([0.4, -0.2, theta], RefSample::new(1.0, 0.5, theta_r, 1.5, 0.8));
+            let [xe, ye, te] = pose_error(&m);
+            let want = [1.5 * te.cos() + 3.0 * xe, 0.8 + 7.0 * 1.5 * ye + 2.0 * te.sin()];
+            let got = velocity_command(&gains, &m);
+            assert!((got[0] - want[0]).abs() < 1e-13 && (got[1] - want[1]).abs() < 1e-13, "{got:?} vs {want:?}");
+        }
+    }
+
+    #[test]
     fn errors_are_expressed_in_the_body_frame() {
         // Robot at the origin facing +y; reference 1 m ahead of it (at +y) and 2 m to its right (+x).
-        let r = RefSample { x: 2.0, y: 1.0, theta: std::f64::consts::FRAC_PI_2, v: 1.0, omega: 0.0 };
+        let r = RefSample::new(2.0, 1.0, std::f64::consts::FRAC_PI_2, 1.0, 0.0);
         let m = measurement([0.0, 0.0, std::f64::consts::FRAC_PI_2], r);
         let [xe, ye, te] = pose_error(&m);
         assert!((xe - 1.0).abs() < 1e-12 && (ye + 2.0).abs() < 1e-12 && te.abs() < 1e-12);

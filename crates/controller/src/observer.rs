@@ -3,7 +3,7 @@
 //! integrated with forward Euler at the control rate.
 
 use serde::{Deserialize, Serialize};
-use wmr_model::{CHANNELS, Field, Parameters, PlantParams, Slot, Violations, positive};
+use wmr_model::{CHANNELS, Dynamics, Field, Parameters, PlantParams, Slot, Violations, positive};
 
 /// Parameters of the fault observer.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -58,14 +58,20 @@ impl Parameters for ObserverParams {
 pub struct FaultObserver {
     enabled: bool,
     gain: [f64; 2],
+    dynamics: Dynamics,
     z: [f64; 2],
 }
 
 impl FaultObserver {
-    /// An observer started with `z[0] = −L η(0)`, so that `φ̂[0] = 0`.
-    pub fn new(params: &ObserverParams, initial_velocity: [f64; 2]) -> Self {
+    /// An observer of `plant` started with `z[0] = −L η(0)`, so that `φ̂[0] = 0`.
+    pub fn new(params: &ObserverParams, plant: &PlantParams, initial_velocity: [f64; 2]) -> Self {
         let l = params.gain;
-        Self { enabled: params.enabled, gain: l, z: [-l[0] * initial_velocity[0], -l[1] * initial_velocity[1]] }
+        Self {
+            enabled: params.enabled,
+            gain: l,
+            dynamics: plant.dynamics(),
+            z: [-l[0] * initial_velocity[0], -l[1] * initial_velocity[1]],
+        }
     }
 
     /// The estimate `φ̂ = z + L η`.
@@ -79,11 +85,11 @@ impl FaultObserver {
 
     /// `z[n+1] = z[n] + h (−L z[n] − L (L η[n] + M̄⁻¹ B̄ τ[n]))` with the applied torque.
     #[inline]
-    pub fn update(&mut self, plant: &PlantParams, velocity: [f64; 2], applied: [f64; 2], h: f64) {
+    pub fn update(&mut self, velocity: [f64; 2], applied: [f64; 2], h: f64) {
         if !self.enabled {
             return;
         }
-        let a = plant.acceleration(applied);
+        let a = self.dynamics.acceleration(applied);
         for (((z, l), eta), a) in self.z.iter_mut().zip(self.gain).zip(velocity).zip(a) {
             *z += h * (-l * *z - l * (l * eta + a));
         }
@@ -101,14 +107,14 @@ mod tests {
         let phi = [0.7, -1.3];
         let h = 1e-3;
         let mut eta = [0.2, 0.1];
-        let mut observer = FaultObserver::new(&params, eta);
+        let mut observer = FaultObserver::new(&params, &plant, eta);
         assert_eq!(observer.estimate(eta), [0.0, 0.0]);
         let steps = (5.0 / params.gain[0] / h).round() as usize;
         for n in 0..steps {
             // Arbitrary bounded torque, plant integrated exactly over the held step.
             let tau = [(n as f64 * 0.01).sin(), 0.5 * (n as f64 * 0.003).cos()];
             let a = plant.acceleration(tau);
-            observer.update(&plant, eta, tau, h);
+            observer.update(eta, tau, h);
             eta = [eta[0] + h * (a[0] + phi[0]), eta[1] + h * (a[1] + phi[1])];
         }
         let est = observer.estimate(eta);
@@ -121,8 +127,9 @@ mod tests {
 
     #[test]
     fn disabled_observer_estimates_nothing() {
-        let mut observer = FaultObserver::new(&ObserverParams { enabled: false, ..Default::default() }, [1.0, 1.0]);
-        observer.update(&PlantParams::default(), [1.0, 1.0], [3.0, 3.0], 1e-3);
+        let params = ObserverParams { enabled: false, ..Default::default() };
+        let mut observer = FaultObserver::new(&params, &PlantParams::default(), [1.0, 1.0]);
+        observer.update([1.0, 1.0], [3.0, 3.0], 1e-3);
         assert_eq!(observer.estimate([2.0, 2.0]), [0.0, 0.0]);
     }
 

@@ -139,34 +139,56 @@ const GAIN: Range = (positive, "a positive gain");
 pub struct ReachingLaw {
     kind: ReachingKind,
     params: ReachingParams,
+    /// `1 / (2β)`, the S-function's scale.
+    scale: f64,
     nu: [f64; 2],
 }
 
 impl ReachingLaw {
     /// A reaching law of `kind` with its state `ν(0) = 0`.
     pub fn new(kind: ReachingKind, params: &ReachingParams) -> Self {
-        Self { kind, params: *params, nu: [0.0; 2] }
+        Self { kind, params: *params, scale: 0.5 / params.width, nu: [0.0; 2] }
+    }
+
+    /// `σ(s)`, element-wise: what [`term_with`](Self::term_with) and
+    /// [`advance`](Self::advance) take, computed once for both.
+    #[inline]
+    pub fn switching(&self, s: [f64; 2]) -> [f64; 2] {
+        match self.params.switching {
+            Switching::Sigmoid => s.map(|x| (x * self.scale).tanh()),
+            sign => s.map(|x| sign.eval(x, self.params.width)),
+        }
     }
 
     /// `u_r` for the sliding variable `s`.
     #[inline]
     pub fn term(&self, s: [f64; 2]) -> [f64; 2] {
+        self.term_with(s, self.switching(s))
+    }
+
+    /// `u_r` for the sliding variable `s` whose switching function is `sigma = σ(s)`.
+    #[inline]
+    pub fn term_with(&self, s: [f64; 2], sigma: [f64; 2]) -> [f64; 2] {
         let p = &self.params;
-        let sigma = |i: usize| p.switching.eval(s[i], p.width);
         std::array::from_fn(|i| match self.kind {
-            ReachingKind::Constant => p.k[i] * sigma(i),
-            ReachingKind::Exponential => p.q[i] * s[i] + p.k[i] * sigma(i),
-            ReachingKind::SuperTwisting => p.k1[i] * s[i].abs().sqrt() * sigma(i) + self.nu[i],
+            ReachingKind::Constant => p.k[i] * sigma[i],
+            ReachingKind::Exponential => p.q[i] * s[i] + p.k[i] * sigma[i],
+            ReachingKind::SuperTwisting => p.k1[i] * s[i].abs().sqrt() * sigma[i] + self.nu[i],
         })
     }
 
     /// Advances `ν` by one forward-Euler step of `ν̇ = K2 ⊙ σ(s)` (super-twisting only).
     #[inline]
     pub fn update(&mut self, s: [f64; 2], h: f64) {
+        self.advance(self.switching(s), h);
+    }
+
+    /// [`update`](Self::update) with `sigma = σ(s)` already known.
+    #[inline]
+    pub fn advance(&mut self, sigma: [f64; 2], h: f64) {
         if self.kind == ReachingKind::SuperTwisting {
-            let p = &self.params;
-            for ((nu, k2), s) in self.nu.iter_mut().zip(p.k2).zip(s) {
-                *nu += h * k2 * p.switching.eval(s, p.width);
+            for ((nu, k2), sigma) in self.nu.iter_mut().zip(self.params.k2).zip(sigma) {
+                *nu += h * k2 * sigma;
             }
         }
     }

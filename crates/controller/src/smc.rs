@@ -6,7 +6,7 @@
 //! ```
 
 use serde::{Deserialize, Serialize};
-use wmr_model::{Command, Experiment, FeedbackLaw, Measurement, PlantParams};
+use wmr_model::{Command, Dynamics, Experiment, FeedbackLaw, Measurement};
 
 use crate::fractional::FractionalIntegral;
 use crate::kinematic::{KinematicGains, velocity_command};
@@ -39,14 +39,17 @@ pub struct ControllerBuffers {
 /// The sliding-mode controller of one run.
 #[derive(Debug, Clone)]
 pub struct SmcController {
-    plant: PlantParams,
+    dynamics: Dynamics,
     gains: KinematicGains,
     h: f64,
+    /// `1 / h`.
+    rate: f64,
     surface: Surface,
     reaching: ReachingLaw,
     observer: FaultObserver,
     previous_command: Option<[f64; 2]>,
-    last_s: [f64; 2],
+    /// `σ(s)` of the last command, for the update of the reaching law's state.
+    last_sigma: [f64; 2],
 }
 
 impl SmcController {
@@ -55,14 +58,15 @@ impl SmcController {
         let h = experiment.solver.step;
         let steps = experiment.solver.steps();
         Self {
-            plant: experiment.plant,
+            dynamics: experiment.plant.dynamics(),
             gains: params.kinematic,
             h,
+            rate: 1.0 / h,
             surface: Surface::new(preset.surface, &params.surface, h, steps, buffers.integral),
             reaching: ReachingLaw::new(preset.reaching, &params.reaching),
-            observer: FaultObserver::new(&params.observer, experiment.initial.velocity),
+            observer: FaultObserver::new(&params.observer, &experiment.plant, experiment.initial.velocity),
             previous_command: None,
-            last_s: [0.0; 2],
+            last_sigma: [0.0; 2],
         }
     }
 
@@ -78,18 +82,19 @@ impl FeedbackLaw for SmcController {
         let eta_c = velocity_command(&self.gains, m);
         // η̇_c by backward difference at the control rate, η̇_c[0] = 0.
         let eta_c_dot = match self.previous_command {
-            Some(p) => [(eta_c[0] - p[0]) / self.h, (eta_c[1] - p[1]) / self.h],
+            Some(p) => [(eta_c[0] - p[0]) * self.rate, (eta_c[1] - p[1]) * self.rate],
             None => [0.0; 2],
         };
         self.previous_command = Some(eta_c);
         let e = [eta_c[0] - m.velocity[0], eta_c[1] - m.velocity[1]];
         let sv = self.surface.step(e);
-        self.last_s = sv.s;
-        let u_r = self.reaching.term(sv.s);
+        let sigma = self.reaching.switching(sv.s);
+        self.last_sigma = sigma;
+        let u_r = self.reaching.term_with(sv.s, sigma);
         let phi_hat = self.observer.estimate(m.velocity);
         let accel: [f64; 2] = std::array::from_fn(|i| eta_c_dot[i] - phi_hat[i] + sv.lambda_derivative[i] + u_r[i]);
         Command {
-            torque: self.plant.torque_for(accel),
+            torque: self.dynamics.torque_for(accel),
             velocity_command: eta_c,
             surface: sv.s,
             fault_estimate: phi_hat,
@@ -98,7 +103,7 @@ impl FeedbackLaw for SmcController {
 
     #[inline]
     fn update(&mut self, m: &Measurement, applied: [f64; 2]) {
-        self.reaching.update(self.last_s, self.h);
-        self.observer.update(&self.plant, m.velocity, applied, self.h);
+        self.reaching.advance(self.last_sigma, self.h);
+        self.observer.update(m.velocity, applied, self.h);
     }
 }

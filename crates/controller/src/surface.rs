@@ -140,7 +140,8 @@ pub fn power_error(e: [f64; 2], epsilon: f64) -> [f64; 2] {
 pub struct Surface {
     lambda: [f64; 2],
     epsilon: f64,
-    h: f64,
+    /// `1 / h`.
+    rate: f64,
     integral: FractionalIntegral,
     previous: [f64; 2],
 }
@@ -170,7 +171,7 @@ impl Surface {
             FractionalMethod::GlFast => integral.reset_fast_for(gamma, h, steps),
             FractionalMethod::GlShort => integral.reset_short(gamma, h, steps, params.memory_steps(h)),
         }
-        Self { lambda: params.lambda, epsilon, h, integral, previous: [0.0; 2] }
+        Self { lambda: params.lambda, epsilon, rate: 1.0 / h, integral, previous: [0.0; 2] }
     }
 
     /// Feeds the velocity error `e[n]` and returns the surface at step `n`.
@@ -181,7 +182,7 @@ impl Surface {
     pub fn step(&mut self, e: [f64; 2]) -> SurfaceValue {
         let g = power_error(e, self.epsilon);
         let i = self.integral.push(g);
-        let d = [(i[0] - self.previous[0]) / self.h, (i[1] - self.previous[1]) / self.h];
+        let d = [(i[0] - self.previous[0]) * self.rate, (i[1] - self.previous[1]) * self.rate];
         self.previous = i;
         SurfaceValue {
             s: [e[0] + self.lambda[0] * i[0], e[1] + self.lambda[1] * i[1]],

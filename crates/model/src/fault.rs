@@ -85,11 +85,78 @@ impl FaultParams {
         ]
     }
 
+    /// The rotations of the bias's phase over a half and a whole step `h`, for
+    /// [`FaultParams::over_step`].
+    pub(crate) fn clock(&self, h: f64) -> FaultClock {
+        let turn = |dt: f64| {
+            let (sin, cos) = (self.frequency * dt).sin_cos();
+            [cos, sin]
+        };
+        FaultClock { half: turn(0.5 * h), full: turn(h) }
+    }
+
+    /// The fault at the three instants at which an RK4 step from `t` to `t + h` evaluates
+    /// it: `t`, `t + h/2` and just before `t + h`. One `sin_cos(w t)` gives the bias at all
+    /// three, by the angle-addition formula with the `clock`'s rotations.
+    #[inline]
+    pub(crate) fn over_step(&self, clock: &FaultClock, t: f64, h: f64) -> StepFault {
+        let severity = [self.severity(t), self.severity(t + 0.5 * h), self.severity_before(t + h)];
+        if severity == [0.0; 3] {
+            return StepFault { severity, bias: [0.0; 3] };
+        }
+        let (sin, cos) = (self.frequency * t).sin_cos();
+        let later = |[c, s]: [f64; 2]| sin * c + cos * s;
+        StepFault { severity, bias: [sin, later(clock.half), later(clock.full)] }
+    }
+
     /// The composite fault in the velocity dynamics, `φ = M̄⁻¹ B̄ (τ_F − τ)` (paper eq. 9).
     #[inline]
     pub fn composite(&self, plant: &PlantParams, t: f64, torque: [f64; 2]) -> [f64; 2] {
         let f = self.delivered(t, torque);
         plant.acceleration([f[0] - torque[0], f[1] - torque[1]])
+    }
+}
+
+/// `[cos, sin]` of the bias phase `w Δt` over half a step and a whole step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct FaultClock {
+    half: [f64; 2],
+    full: [f64; 2],
+}
+
+/// The severity and the bias `sin(w t)` at the three instants of one RK4 step: its
+/// start, its middle and just before its end ([`FaultParams::over_step`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct StepFault {
+    severity: [f64; 3],
+    bias: [f64; 3],
+}
+
+/// The instants of one RK4 step at which [`StepFault`] knows the fault.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Stage {
+    /// `t`: the control instant, RK4's first stage.
+    Start = 0,
+    /// `t + h/2`: the second and third stages.
+    Middle = 1,
+    /// Just before `t + h`: the last stage.
+    End = 2,
+}
+
+impl StepFault {
+    /// `τ_F` at `stage` for the held torque.
+    #[inline]
+    pub(crate) fn delivered(&self, fault: &FaultParams, stage: Stage, torque: [f64; 2]) -> [f64; 2] {
+        let i = stage as usize;
+        let k = self.severity[i];
+        if k == 0.0 {
+            return torque;
+        }
+        let bias = self.bias[i];
+        [
+            (1.0 - k * fault.loss[0]) * torque[0] + k * fault.bias[0] * bias,
+            (1.0 - k * fault.loss[1]) * torque[1] + k * fault.bias[1] * bias,
+        ]
     }
 }
 
@@ -164,6 +231,29 @@ mod tests {
         assert_eq!(fault.severity_before(10.0 + 1e-6), 1.0);
         assert!(fault.is_active(10.0) && !fault.is_active(9.999));
         assert_eq!(fault.delivered_before(10.0, [1.0, 1.0]), [1.0, 1.0]);
+    }
+
+    #[test]
+    fn the_step_s_three_instants_deliver_what_the_fault_delivers_there() {
+        let h = 1e-3;
+        for fault in [FaultParams::default(), FaultParams { ramp: 0.5, frequency: 3.0, ..FaultParams::default() }] {
+            let clock = fault.clock(h);
+            for n in [0, 9_999, 10_000, 10_001, 10_400, 29_999] {
+                let t = n as f64 * h;
+                let step = fault.over_step(&clock, t, h);
+                let tau = [1.5, -0.5];
+                for (stage, want) in [
+                    (Stage::Start, fault.delivered(t, tau)),
+                    (Stage::Middle, fault.delivered(t + 0.5 * h, tau)),
+                    (Stage::End, fault.delivered_before(t + h, tau)),
+                ] {
+                    let got = step.delivered(&fault, stage, tau);
+                    for i in 0..2 {
+                        assert!((got[i] - want[i]).abs() <= 1e-14, "n={n}, {stage:?}: {got:?} vs {want:?}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

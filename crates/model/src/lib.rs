@@ -48,7 +48,7 @@ pub use params::{
     CHANNELS, Choice, Field, InvalidParameter, Named, Parameters, Range, Slot, Violations, WHEELS, check_slot,
     non_negative, normalize_zero, positive, show_number,
 };
-pub use plant::{InitialState, PlantParams, PlantState};
+pub use plant::{Dynamics, InitialState, PlantParams, PlantState};
 pub use reference::{RefSample, ReferenceParams, Trajectory};
 pub use stepping::{
     Command, Experiment, FeedbackLaw, GUARD_INTERVAL, Measurement, NoProbe, Outcome, Probe, SolverParams, StepSample,

@@ -237,7 +237,8 @@ impl MetricsAccumulator {
         let ew = s.command.velocity_command[1] - m.velocity[1];
         self.ise_v += ev * ev;
         self.ise_omega += ew * ew;
-        let distance = ex.hypot(ey);
+        // No overflow: the step loop has checked that the distance is within its bound.
+        let distance = (ex * ex + ey * ey).sqrt();
         self.last_distance = distance;
         if self.fault.is_active(t) {
             self.post_samples += 1;
@@ -336,13 +337,13 @@ mod tests {
             let t = n as f64 * solver.step;
             let ex = if t < band_exit { 1.0 } else { 0.0 };
             let sample = StepSample {
-                measurement: Measurement {
+                measurement: Measurement::new(
                     n,
                     t,
-                    pose: [-ex, 0.0, 0.0],
-                    velocity: [0.0, 0.0],
-                    reference: RefSample { theta: 0.1, ..RefSample::default() },
-                },
+                    [-ex, 0.0, 0.0],
+                    [0.0, 0.0],
+                    RefSample::new(0.0, 0.0, 0.1, 0.0, 0.0),
+                ),
                 command: Command { velocity_command: [2.0, 0.0], ..Command::default() },
                 applied: if n % 2 == 0 { [1.0, -1.0] } else { [-1.0, 1.0] },
                 delivered: [0.0; 2],

@@ -45,6 +45,15 @@ impl PlantParams {
         [half_r * (force + moment), half_r * (force - moment)]
     }
 
+    /// The matrices of the dynamics, computed once for a run ([`Dynamics`]).
+    pub fn dynamics(&self) -> Dynamics {
+        let r = self.wheel_radius;
+        let (a_v, a_w) = (1.0 / (self.mass * r), self.half_track / (self.inertia * r));
+        let half_r = 0.5 * r;
+        let (t_v, t_w) = (half_r * self.mass, half_r * self.inertia / self.half_track);
+        Dynamics { accel: [[a_v, a_v], [a_w, -a_w]], torque: [[t_v, t_w], [t_v, -t_w]] }
+    }
+
     /// The torque the wheels actually receive: `clamp(τ, −τ_max, τ_max)` per wheel.
     #[inline]
     pub fn saturate(&self, torque: [f64; 2]) -> [f64; 2] {
@@ -75,6 +84,35 @@ impl Parameters for PlantParams {
             |s| Slot::OptionalReal(&mut s.torque_limit),
         ),
     ];
+}
+
+/// The constant matrices of the velocity dynamics for one [`PlantParams`]: `M̄⁻¹ B̄`
+/// (torques to accelerations) and its inverse `B̄⁻¹ M̄` (accelerations to torques), so
+/// that a step multiplies where [`PlantParams::acceleration`] divides. Equal to those
+/// methods up to rounding.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dynamics {
+    accel: [[f64; 2]; 2],
+    torque: [[f64; 2]; 2],
+}
+
+impl Dynamics {
+    /// `M̄⁻¹ B̄ τ`.
+    #[inline]
+    pub fn acceleration(&self, torque: [f64; 2]) -> [f64; 2] {
+        mul(&self.accel, torque)
+    }
+
+    /// `B̄⁻¹ M̄ a`.
+    #[inline]
+    pub fn torque_for(&self, accel: [f64; 2]) -> [f64; 2] {
+        mul(&self.torque, accel)
+    }
+}
+
+#[inline]
+fn mul(m: &[[f64; 2]; 2], x: [f64; 2]) -> [f64; 2] {
+    [m[0][0] * x[0] + m[0][1] * x[1], m[1][0] * x[0] + m[1][1] * x[1]]
 }
 
 /// The full plant state `[x, y, θ, v, ω]` (pose in the world frame, body velocities).
@@ -117,12 +155,18 @@ impl Parameters for InitialState {
 /// Any finite number.
 const FINITE: Range = (f64::is_finite, "a finite number");
 
-/// Time derivative of the plant state for delivered wheel torques `τ_F`.
+/// Time derivative of the plant state for delivered wheel torques `τ_F`, with the heading
+/// given as `[cos θ, sin θ]` (the caller has them at hand).
 #[inline]
-pub(crate) fn derivative(plant: &PlantParams, state: &PlantState, delivered: [f64; 2]) -> PlantState {
-    let [_, _, theta, v, omega] = *state;
-    let (sin, cos) = theta.sin_cos();
-    let [dv, domega] = plant.acceleration(delivered);
+pub(crate) fn derivative(
+    dynamics: &Dynamics,
+    state: &PlantState,
+    heading: [f64; 2],
+    delivered: [f64; 2],
+) -> PlantState {
+    let [_, _, _, v, omega] = *state;
+    let [cos, sin] = heading;
+    let [dv, domega] = dynamics.acceleration(delivered);
     [v * cos, v * sin, omega, dv, domega]
 }
 
@@ -143,6 +187,21 @@ mod tests {
         // Opposite torques spin in place: ω̇ = 2Rτ/(I r).
         let a = plant.acceleration([1.0, -1.0]);
         assert!(a[0] == 0.0 && (a[1] - 2.0 * 0.15 / (0.0675 * 0.05)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_precomputed_matrices_are_the_plant_s() {
+        let plant =
+            PlantParams { mass: 3.0, inertia: 0.2, half_track: 0.2, wheel_radius: 0.07, ..PlantParams::default() };
+        let d = plant.dynamics();
+        for x in [[1.0, 0.0], [0.0, 1.0], [2.5, -0.75]] {
+            let (a, b) = (d.acceleration(x), plant.acceleration(x));
+            let (t, u) = (d.torque_for(x), plant.torque_for(x));
+            for i in 0..2 {
+                assert!((a[i] - b[i]).abs() <= 1e-15 * b[i].abs().max(1.0), "{a:?} vs {b:?}");
+                assert!((t[i] - u[i]).abs() <= 1e-15 * u[i].abs().max(1.0), "{t:?} vs {u:?}");
+            }
+        }
     }
 
     #[test]

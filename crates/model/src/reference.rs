@@ -87,7 +87,8 @@ impl Parameters for ReferenceParams {
 }
 
 /// The reference at one instant: pose `q_r = [x_r, y_r, θ_r]` and velocities `[v_r, ω_r]`.
-/// `θ_r` is continuous in time (unwrapped).
+/// `θ_r` is continuous in time (unwrapped); its cosine and sine come with it, since each
+/// reference has them at hand and the kinematic law needs them.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RefSample {
     /// `x_r` in m.
@@ -100,6 +101,17 @@ pub struct RefSample {
     pub v: f64,
     /// `ω_r` in rad/s.
     pub omega: f64,
+    /// `[cos θ_r, sin θ_r]`.
+    pub heading: [f64; 2],
+}
+
+impl RefSample {
+    /// The sample with pose `[x, y, theta]` and velocities `[v, omega]`, its heading's
+    /// cosine and sine computed from `theta`.
+    pub fn new(x: f64, y: f64, theta: f64, v: f64, omega: f64) -> Self {
+        let (sin, cos) = theta.sin_cos();
+        Self { x, y, theta, v, omega, heading: [cos, sin] }
+    }
 }
 
 impl Trajectory {
@@ -116,7 +128,8 @@ impl Trajectory {
                 } else {
                     // Second circle: start at the origin heading 2π, turning clockwise.
                     let r = arc(p.speed, w0, tm - half);
-                    RefSample { x: r.x, y: -r.y, theta: TAU - r.theta, v: r.v, omega: -w0 }
+                    let [cos, sin] = r.heading;
+                    RefSample { x: r.x, y: -r.y, theta: TAU - r.theta, v: r.v, omega: -w0, heading: [cos, -sin] }
                 }
             }
             Trajectory::Lemniscate => lemniscate(p.amplitude, p.frequency, t),
@@ -130,7 +143,7 @@ fn arc(v: f64, w: f64, t: f64) -> RefSample {
     let theta = w * t;
     let (s, c) = theta.sin_cos();
     let radius = v / w;
-    RefSample { x: radius * s, y: radius * (1.0 - c), theta, v, omega: w }
+    RefSample { x: radius * s, y: radius * (1.0 - c), theta, v, omega: w, heading: [c, s] }
 }
 
 /// `x = A sin(Ωt)`, `y = (A/2) sin(2Ωt)`, with `v_r`, `ω_r`, `θ_r` from paper eq. 11.
@@ -149,7 +162,15 @@ fn lemniscate(a: f64, w: f64, t: f64) -> RefSample {
     if um > 0.75 * PI && um < 1.25 * PI && theta > 0.0 {
         theta -= TAU;
     }
-    RefSample { x: a * s1, y: 0.5 * a * s2, theta, v: speed2.sqrt(), omega: (dx * ddy - dy * ddx) / speed2 }
+    let speed = speed2.sqrt();
+    RefSample {
+        x: a * s1,
+        y: 0.5 * a * s2,
+        theta,
+        v: speed,
+        omega: (dx * ddy - dy * ddx) / speed2,
+        heading: [dx / speed, dy / speed],
+    }
 }
 
 #[cfg(test)]
@@ -158,6 +179,18 @@ mod tests {
 
     fn close(a: f64, b: f64, tol: f64) -> bool {
         (a - b).abs() <= tol
+    }
+
+    #[test]
+    fn every_reference_carries_the_cosine_and_sine_of_its_heading() {
+        let p = ReferenceParams::default();
+        for trajectory in Trajectory::ALL {
+            for i in 0..2_000 {
+                let r = trajectory.sample(&p, i as f64 * 0.037);
+                let [cos, sin] = r.heading;
+                assert!(close(cos, r.theta.cos(), 1e-13) && close(sin, r.theta.sin(), 1e-13), "{trajectory:?}: {r:?}");
+            }
+        }
     }
 
     #[test]

@@ -5,9 +5,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::fault::FaultParams;
+use crate::angle::rotate;
+use crate::fault::{FaultClock, FaultParams, Stage, StepFault};
 use crate::params::{Field, Parameters, Slot, Violations, positive};
-use crate::plant::{InitialState, PlantParams, PlantState, derivative};
+use crate::plant::{Dynamics, InitialState, PlantParams, PlantState, derivative};
 use crate::reference::{RefSample, ReferenceParams, Trajectory};
 
 /// Control period, duration and the limits of one run.
@@ -114,6 +115,17 @@ pub struct Measurement {
     pub velocity: [f64; 2],
     /// The reference at `t_n`.
     pub reference: RefSample,
+    /// `[cos θ, sin θ]` of the measured heading, computed once for the step.
+    pub heading: [f64; 2],
+}
+
+impl Measurement {
+    /// The measurement at step `n`, time `t`, with the heading's cosine and sine computed
+    /// from `pose[2]`.
+    pub fn new(n: usize, t: f64, pose: [f64; 3], velocity: [f64; 2], reference: RefSample) -> Self {
+        let (sin, cos) = pose[2].sin_cos();
+        Self { n, t, pose, velocity, reference, heading: [cos, sin] }
+    }
 }
 
 /// What the feedback law returns at one step: the torque and the internal signals that
@@ -236,6 +248,8 @@ pub fn simulate_guarded<L: FeedbackLaw, P: Probe>(
     let Experiment { plant, initial, trajectory, reference, fault, solver } = experiment;
     let h = solver.step;
     let steps = solver.steps();
+    let rk4 = Rk4::new(plant, fault, h);
+    let bound_squared = solver.divergence_bound * solver.divergence_bound;
     let mut state = initial.state();
     let diverged = |n: usize, reason: String| Outcome {
         termination: Termination::Diverged { time: n as f64 * h, reason },
@@ -249,29 +263,31 @@ pub fn simulate_guarded<L: FeedbackLaw, P: Probe>(
         let t = n as f64 * h;
         let r = trajectory.sample(reference, t);
         let [x, y, theta, v, omega] = state;
-        let (ex, ey) = (r.x - x, r.y - y);
-        let distance = ex.hypot(ey);
         if !state.iter().all(|s| s.is_finite()) {
             return diverged(n, format!("non-finite state {state:?}"));
         }
-        if distance > solver.divergence_bound {
+        let (ex, ey) = (r.x - x, r.y - y);
+        if ex * ex + ey * ey > bound_squared {
+            let distance = (ex * ex + ey * ey).sqrt();
             return diverged(
                 n,
                 format!("position error {distance:.3} m exceeds the bound {} m", solver.divergence_bound),
             );
         }
-        let m = Measurement { n, t, pose: [x, y, theta], velocity: [v, omega], reference: r };
+        let (sin, cos) = theta.sin_cos();
+        let m = Measurement { n, t, pose: [x, y, theta], velocity: [v, omega], reference: r, heading: [cos, sin] };
         let command = law.command(&m);
         if !command.torque.iter().all(|u| u.is_finite()) {
             return diverged(n, format!("non-finite torque {:?}", command.torque));
         }
         let applied = plant.saturate(command.torque);
-        let delivered = fault.delivered(t, applied);
-        let phi = plant.acceleration([delivered[0] - applied[0], delivered[1] - applied[1]]);
+        let step_fault = rk4.fault_over(t);
+        let delivered = step_fault.delivered(fault, Stage::Start, applied);
+        let phi = rk4.dynamics.acceleration([delivered[0] - applied[0], delivered[1] - applied[1]]);
         let sample = StepSample { measurement: m, command, applied, delivered, fault: phi };
         probe.record(&sample);
         law.update(&m, applied);
-        state = rk4_step(plant, fault, &state, t, h, applied);
+        state = rk4.step(&state, m.heading, &step_fault, applied);
     }
     if !state.iter().all(|s| s.is_finite()) {
         return diverged(steps, format!("non-finite state {state:?}"));
@@ -279,25 +295,53 @@ pub fn simulate_guarded<L: FeedbackLaw, P: Probe>(
     Outcome { termination: Termination::Completed, steps }
 }
 
-/// One classical RK4 step of the plant from `t` to `t + h` with the torque held at
-/// `torque`; the fault is evaluated at each stage's time, the last stage taking its
-/// value just before `t + h` (so a fault starting at `t + h` acts from the next step).
-#[inline]
-pub(crate) fn rk4_step(
-    plant: &PlantParams,
-    fault: &FaultParams,
-    state: &PlantState,
-    t: f64,
+/// Classical RK4 for the plant at step `h` with the torque held over the step, and the
+/// constants it needs, computed once per run.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Rk4<'a> {
+    fault: &'a FaultParams,
+    dynamics: Dynamics,
+    clock: FaultClock,
     h: f64,
-    torque: [f64; 2],
-) -> PlantState {
-    let f = |time: f64, s: &PlantState| derivative(plant, s, fault.delivered(time, torque));
-    let axpy = |a: f64, k: &PlantState| -> PlantState { std::array::from_fn(|i| state[i] + a * k[i]) };
-    let k1 = f(t, state);
-    let k2 = f(t + 0.5 * h, &axpy(0.5 * h, &k1));
-    let k3 = f(t + 0.5 * h, &axpy(0.5 * h, &k2));
-    let k4 = derivative(plant, &axpy(h, &k3), fault.delivered_before(t + h, torque));
-    std::array::from_fn(|i| state[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+    half: f64,
+    sixth: f64,
+}
+
+impl<'a> Rk4<'a> {
+    pub(crate) fn new(plant: &PlantParams, fault: &'a FaultParams, h: f64) -> Self {
+        Self { fault, dynamics: plant.dynamics(), clock: fault.clock(h), h, half: 0.5 * h, sixth: h / 6.0 }
+    }
+
+    /// The fault over the step from `t`.
+    #[inline]
+    pub(crate) fn fault_over(&self, t: f64) -> StepFault {
+        self.fault.over_step(&self.clock, t, self.h)
+    }
+
+    /// One step from `state` (whose heading has the cosine and sine `heading`) with
+    /// `torque` held; the fault is evaluated at each stage's time
+    /// ([`FaultParams::over_step`]), the last stage taking its value just before `t + h`
+    /// (so a fault starting at `t + h` acts from the next step). The stages' headings
+    /// are `heading` rotated by their increments of `θ`.
+    #[inline]
+    pub(crate) fn step(
+        &self,
+        state: &PlantState,
+        heading: [f64; 2],
+        fault: &StepFault,
+        torque: [f64; 2],
+    ) -> PlantState {
+        let f = |stage: Stage, s: &PlantState, heading: [f64; 2]| {
+            derivative(&self.dynamics, s, heading, fault.delivered(self.fault, stage, torque))
+        };
+        let axpy = |a: f64, k: &PlantState| -> PlantState { std::array::from_fn(|i| state[i] + a * k[i]) };
+        let (h, half) = (self.h, self.half);
+        let k1 = f(Stage::Start, state, heading);
+        let k2 = f(Stage::Middle, &axpy(half, &k1), rotate(heading, half * k1[2]));
+        let k3 = f(Stage::Middle, &axpy(half, &k2), rotate(heading, half * k2[2]));
+        let k4 = f(Stage::End, &axpy(h, &k3), rotate(heading, h * k3[2]));
+        std::array::from_fn(|i| state[i] + self.sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+    }
 }
 
 #[cfg(test)]
@@ -308,8 +352,11 @@ mod tests {
         FaultParams { enabled: false, onset: 0.0, loss: [0.0, 0.0], bias: [0.0, 0.0], frequency: 0.0, ramp: 0.0 };
 
     fn integrate(state: PlantState, torque: [f64; 2], fault: &FaultParams, h: f64, steps: usize) -> PlantState {
-        let plant = PlantParams::default();
-        (0..steps).fold(state, |s, n| rk4_step(&plant, fault, &s, n as f64 * h, h, torque))
+        let rk4 = Rk4::new(&PlantParams::default(), fault, h);
+        (0..steps).fold(state, |s, n| {
+            let (sin, cos) = s[2].sin_cos();
+            rk4.step(&s, [cos, sin], &rk4.fault_over(n as f64 * h), torque)
+        })
     }
 
     #[test]
