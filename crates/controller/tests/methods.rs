@@ -11,13 +11,13 @@
 //!
 //! | case (fosmc-sta) | limited metrics | difference | sensitivity |
 //! | --- | --- | --- | --- |
-//! | circle, α 0.5, ε 0.8 | chatter_right, chatter_left | 5.8e-7, 7.1e-7 | 5.4e-6, 6.7e-6 |
-//! | eight, α 0.5, ε 0.8 | chatter_right, chatter_left | 1.3e-6, 1.4e-6 | 1.3e-6, 1.4e-6 |
-//! | circle, α 0.3, ε 0.6 | chatter_right, chatter_left | 2.2e-5, 3.0e-5 | 8.9e-6, 1.3e-5 |
-//! | circle, α 0.7, ε 0.6 | 20 of the 25, all but ise_y, ise_v, pos_err_max_post, recovery_time, tau_peak | up to 1.0e-5 | up to 1.6e-5 |
+//! | circle, α 0.5, ε 0.8 | chatter_right, chatter_left | 1.5e-6, 1.9e-6 | 2.6e-6, 3.3e-6 |
+//! | eight, α 0.5, ε 0.8 | chatter_right, chatter_left | 2.3e-6, 2.4e-6 | 1.5e-6, 1.5e-6 |
+//! | circle, α 0.3, ε 0.6 | chatter_right, chatter_left | 4.1e-6, 5.4e-6 | 2.3e-5, 3.0e-5 |
+//! | circle, α 0.7, ε 0.6 | 19 of the 25, all but ise_y, ise_theta, ise_v, pos_err_max_post, recovery_time, tau_peak | up to 6.8e-6 | up to 2.4e-5 |
 //!
 //! Every other metric of these cases, and every metric of lemniscate (α 0.5, ε 0.8, at
-//! most 6e-14), of ε = 1 (α 0.3, 0.7: at most 5e-12) and of α 0.9, ε 0.6 (1e-13), is
+//! most 1.4e-13), of ε = 1 (α 0.3, 0.7: at most 1.2e-10) and of α 0.9, ε 0.6 (8e-13), is
 //! within 1e-8. With `ε < 1` the power `|e|^ε` has an unbounded slope at `e = 0`, so
 //! where the sliding variable chatters about zero a rounding-level change (the pose
 //! perturbation as much as the method) moves the chattering sequence. α 0.9, ε 1 diverges
@@ -202,7 +202,8 @@ fn on_the_closed_loop_signal_gl_short_is_biased_and_gl_fast_is_not() {
             let err = got.iter().zip(&full).fold(0.0f64, |m, (a, b)| m.max((a[c] - b[c]).abs())) / largest[c];
             println!("{} {memory} s, channel {c}: integral error {err:.2e}, ise_x_post {ise_rel:.2e}", method.name());
             if method == FractionalMethod::GlFast {
-                assert!(err <= 1e-13, "gl-fast: {err:e}");
+                // The bound of its outputs against gl-full over 10⁶ steps (fractional_methods.rs).
+                assert!(err <= 1e-11, "gl-fast: {err:e}");
             } else {
                 assert!((err / integral_error[c] - 1.0).abs() < 0.02, "{memory} s, channel {c}: {err}");
             }

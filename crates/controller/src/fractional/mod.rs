@@ -15,7 +15,7 @@
 //!   `O(M)` per step, biased by the dropped tail `h^(−γ) Σ_{k≥M} w_k f[n−k]`.
 //! - `gl-fast`: the first [`soe::HEAD`] weights exact and the tail as a sum of
 //!   exponentials, each one recursive state ([`soe`] derives it); `O(1)` per step in `n`,
-//!   equal to `gl-full` to 1e-12 relative (measured: at most 1e-13 of the largest
+//!   equal to `gl-full` to 1e-11 relative (measured: at most 3e-12 of the largest
 //!   output over 10⁶ steps).
 //!
 //! For `γ = −1` every method uses the exact running sum.
@@ -28,8 +28,8 @@ pub mod soe;
 #[cfg(test)]
 mod tests;
 
+use soe::HEAD;
 pub use soe::SoeKernel;
-use soe::{HEAD, Node};
 
 /// How the fractional operator of the sliding surface is evaluated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -38,8 +38,8 @@ pub enum FractionalMethod {
     /// The full-memory Grünwald–Letnikov sum: exact to the definition, `O(n)` per step.
     GlFull,
     /// The exact head and a sum-of-exponentials tail ([`SoeKernel`]): `O(1)` per step in
-    /// `n` (58 recursive states per channel for a 30 s run at 1 ms). Measured against
-    /// `gl-full`: outputs within 1e-13 of the largest over 10⁶ steps for
+    /// `n` (44 recursive states per channel for a 30 s run at 1 ms). Measured against
+    /// `gl-full`: outputs within 3e-12 of the largest over 10⁶ steps for
     /// `γ ∈ {±0.1, ±0.5, ±0.9}`; closed-loop metrics within 1e-8 relative except where
     /// the run itself is that sensitive to rounding (`tests/methods.rs`).
     #[default]
@@ -124,8 +124,8 @@ pub struct FractionalIntegral {
     /// The last samples (`gl-short`: the window; `gl-fast`: the exact head).
     ring: Ring,
     kernel: Option<Arc<SoeKernel>>,
-    /// `gl-fast`: the state `U_j` of each exponential, for both channels.
-    tail: Vec<TailState>,
+    /// `gl-fast`: the state `U_j` of each exponential, channel 0 then channel 1.
+    tail: Vec<f64>,
     /// `gl-fast`: steps since the tail states were last flushed.
     unflushed: usize,
 }
@@ -196,7 +196,7 @@ impl FractionalIntegral {
             self.mode = Mode::Fast;
             self.ring.reset(HEAD);
             self.tail.clear();
-            self.tail.resize(kernel.node_count(), TailState::default());
+            self.tail.resize(2 * kernel.node_count(), 0.0);
             self.unflushed = 0;
         }
         self.kernel = Some(kernel);
@@ -268,8 +268,8 @@ impl FractionalIntegral {
     #[inline]
     fn push_short(&mut self, f: [f64; 2]) -> [f64; 2] {
         self.ring.push(f);
-        let (a, b) = self.ring.window();
-        let (a, b) = dot2(&self.reversed[self.reversed.len() - a.len()..], a, b);
+        let window = self.ring.window();
+        let [a, b] = dot_pairs(&self.reversed[self.reversed.len() - window.len()..], window);
         [self.scale * a, self.scale * b]
     }
 
@@ -277,9 +277,9 @@ impl FractionalIntegral {
     fn push_fast(&mut self, f: [f64; 2]) -> [f64; 2] {
         let tail = self.advance_fast(f);
         let Some(kernel) = &self.kernel else { unreachable!("gl-fast without a kernel") };
-        let (a, b) = self.ring.window();
+        let window = self.ring.window();
         let head = kernel.reversed_head();
-        let (a, b) = dot2(&head[head.len() - a.len()..], a, b);
+        let [a, b] = dot_pairs(&head[head.len() - window.len()..], window);
         [self.scale * (a + tail[0]), self.scale * (b + tail[1])]
     }
 
@@ -322,16 +322,15 @@ impl FractionalIntegral {
     }
 }
 
-/// The last `len` samples of both channels, each stored twice (at `p` and `p + len`) so
-/// that the window is one contiguous slice, oldest first.
+/// The last `len` samples of both channels, as pairs, each stored twice (at `p` and
+/// `p + len`) so that the window is one contiguous slice, oldest first.
 #[derive(Debug, Clone, Default)]
 struct Ring {
     len: usize,
     /// Where the next sample goes.
     pos: usize,
     filled: usize,
-    /// Channel 0 in `[0, 2 len)`, channel 1 in `[2 len, 4 len)`.
-    buf: Vec<f64>,
+    buf: Vec<[f64; 2]>,
 }
 
 impl Ring {
@@ -340,92 +339,105 @@ impl Ring {
         self.pos = 0;
         self.filled = 0;
         self.buf.clear();
-        self.buf.resize(4 * len, 0.0);
+        self.buf.resize(2 * len, [0.0; 2]);
     }
 
     /// Stores `f` and returns the samples it replaces, `f[n − len]` (0 while filling).
     #[inline]
     fn push(&mut self, f: [f64; 2]) -> [f64; 2] {
         let (m, p) = (self.len, self.pos);
-        let (a, b) = self.buf.split_at_mut(2 * m);
-        let old = [a[p], b[p]];
-        (a[p], a[p + m], b[p], b[p + m]) = (f[0], f[0], f[1], f[1]);
+        let (low, high) = self.buf.split_at_mut(m);
+        let old = low[p];
+        (low[p], high[p]) = (f, f);
         self.pos = if p + 1 == m { 0 } else { p + 1 };
         self.filled = (self.filled + 1).min(m);
         old
     }
 
-    /// The stored samples of both channels, oldest first, the last pushed at the end.
+    /// The stored samples, oldest first, the last pushed at the end.
     #[inline]
-    fn window(&self) -> (&[f64], &[f64]) {
+    fn window(&self) -> &[[f64; 2]] {
         let m = self.len;
         let last = if self.pos == 0 { 2 * m - 1 } else { self.pos - 1 + m };
-        let start = last + 1 - self.filled;
-        let (a, b) = self.buf.split_at(2 * m);
-        (&a[start..=last], &b[start..=last])
+        &self.buf[last + 1 - self.filled..=last]
     }
 }
 
-/// Advances every `U_j ← U_j + (f − d_j U_j)` and returns `Σ_j a_j U_j` per channel,
-/// with four partial sums in a fixed order as in [`dot2`].
-///
-/// The addition is compensated (Kahan): a decrement `d_j U_j` of a few units in the last
-/// place of `U_j` would otherwise be rounded the same way at every step, a systematic
-/// error of the decay that grows to `k · 1e-16` in `r_j^k`.
+/// Advances every `U_j ← U_j + (f − d_j U_j)` and returns `Σ_j a_j U_j` per channel.
 #[inline]
-fn advance_tail(nodes: &[Node], states: &mut [TailState], input: [f64; 2]) -> [f64; 2] {
+fn advance_tail((decay, gain): (&[f64], &[f64]), states: &mut [f64], input: [f64; 2]) -> [f64; 2] {
+    let (u0, u1) = states.split_at_mut(decay.len());
+    [advance_channel(decay, gain, u0, input[0]), advance_channel(decay, gain, u1, input[1])]
+}
+
+/// [`advance_tail`] on one channel, with four partial sums in a fixed order:
+/// deterministic, four independent chains of additions instead of one, and contiguous
+/// groups of nodes that the compiler turns into packed operations (lanes 0 and 1 in one
+/// register, 2 and 3 in another, hence the order of the final sum).
+#[inline]
+fn advance_channel(decay: &[f64], gain: &[f64], u: &mut [f64], f: f64) -> f64 {
     const LANES: usize = 4;
-    let mut acc = [[0.0; 2]; LANES];
-    let whole = nodes.len() - nodes.len() % LANES;
-    let (nc, nr) = nodes.split_at(whole);
-    let (sc, sr) = states.split_at_mut(whole);
-    let step = |node: &Node, s: &mut TailState, acc: &mut [f64; 2]| {
-        for c in 0..2 {
-            let y = (input[c] - node.decay * s.u[c]) - s.lost[c];
-            let t = s.u[c] + y;
-            s.lost[c] = (t - s.u[c]) - y;
-            s.u[c] = t;
-            acc[c] += node.gain * t;
-        }
-    };
-    for (n4, s4) in nc.chunks_exact(LANES).zip(sc.chunks_exact_mut(LANES)) {
+    let n = u.len().min(decay.len()).min(gain.len());
+    let whole = n - n % LANES;
+    let mut acc = [0.0; LANES];
+    let groups = decay[..whole].chunks_exact(LANES).zip(gain[..whole].chunks_exact(LANES));
+    for ((d4, a4), u4) in groups.zip(u[..whole].chunks_exact_mut(LANES)) {
         for l in 0..LANES {
-            step(&n4[l], &mut s4[l], &mut acc[l]);
+            u4[l] += f - d4[l] * u4[l];
+            acc[l] += a4[l] * u4[l];
         }
     }
-    let mut rest = [0.0; 2];
-    for (node, s) in nr.iter().zip(sr) {
-        step(node, s, &mut rest);
+    let mut rest = 0.0;
+    for ((d, a), u) in decay[whole..n].iter().zip(&gain[whole..n]).zip(&mut u[whole..n]) {
+        *u += f - d * *u;
+        rest += a * *u;
     }
-    std::array::from_fn(|c| ((acc[0][c] + acc[1][c]) + (acc[2][c] + acc[3][c])) + rest[c])
+    ((acc[0] + acc[2]) + (acc[1] + acc[3])) + rest
 }
 
 /// Steps between two flushes of the tail states.
 const FLUSH_EVERY: usize = 16;
 
-/// Sets to zero the tail states below `1e-60` of the largest of their channel, or below
-/// `1e-280`. Once its input stops, a state decays into the subnormal numbers, where
-/// `U − d U` rounds back to `U` and every operation is about ten times slower; no state is
-/// ever that small in relative terms while it matters (its contribution is below `1e-60`
-/// of the largest one's). Between two flushes a state decays by at most `e^(−3·16)`, so
-/// none reaches the subnormal range.
-#[cold]
-fn flush_tail(states: &mut [TailState]) {
-    for c in 0..2 {
-        let largest = states.iter().fold(0.0f64, |m, s| m.max(s.u[c].abs()));
-        let floor = (1e-60 * largest).max(1e-280);
-        for s in states.iter_mut().filter(|s| s.u[c].abs() < floor) {
-            (s.u[c], s.lost[c]) = (0.0, 0.0);
+/// Below this a tail state is set to zero by [`flush_tail`].
+const FLUSH_BELOW: f64 = 1e-280;
+
+/// Sets to zero the tail states below [`FLUSH_BELOW`]. Once its input stops, a state
+/// decays into the subnormal numbers, where `U − d U` rounds back to `U` and every
+/// operation is about ten times slower. Between two flushes a state decays by at most
+/// `e^(−λ_max · 16)`, with `λ_max ≤ 3` the fastest decay of the kernel (in practice below
+/// 1.5: faster nodes carry gains below 1e-20 of the smallest weight and are dropped), so
+/// none goes from 1e-280 to the subnormal range (below 2.2e-308, a factor `e^(−64)` less).
+#[inline]
+fn flush_tail(states: &mut [f64]) {
+    for u in states {
+        if u.abs() < FLUSH_BELOW {
+            *u = 0.0;
         }
     }
 }
 
-/// The state of one exponential of the tail on both channels: `U_j` and the low-order
-/// part its compensated sum has lost.
-#[derive(Debug, Clone, Copy, Default)]
-struct TailState {
-    u: [f64; 2],
-    lost: [f64; 2],
+/// `Σ w·x` for the pairs `x` (both channels at once), with four partial sums per channel
+/// in the order of [`dot2`], so that both give the same sums.
+#[inline]
+fn dot_pairs(w: &[f64], x: &[[f64; 2]]) -> [f64; 2] {
+    const LANES: usize = 4;
+    let mut acc = [[0.0; 2]; LANES];
+    let (wc, wr) = w.split_at(w.len() - w.len() % LANES);
+    let (xc, xr) = x.split_at(wc.len());
+    for (w4, x4) in wc.chunks_exact(LANES).zip(xc.chunks_exact(LANES)) {
+        for l in 0..LANES {
+            for c in 0..2 {
+                acc[l][c] += w4[l] * x4[l][c];
+            }
+        }
+    }
+    let mut total: [f64; 2] = std::array::from_fn(|c| (acc[0][c] + acc[2][c]) + (acc[1][c] + acc[3][c]));
+    for (w, x) in wr.iter().zip(xr) {
+        for c in 0..2 {
+            total[c] += w * x[c];
+        }
+    }
+    total
 }
 
 /// `(Σ w·a, Σ w·b)` with four partial sums per channel in a fixed order: deterministic,
@@ -444,8 +456,9 @@ fn dot2(w: &[f64], a: &[f64], b: &[f64]) -> (f64, f64) {
             sb[l] += w4[l] * b4[l];
         }
     }
-    let mut ta = (sa[0] + sa[1]) + (sa[2] + sa[3]);
-    let mut tb = (sb[0] + sb[1]) + (sb[2] + sb[3]);
+    // Lanes 0 and 1 share one packed register, 2 and 3 another (as in advance_channel).
+    let mut ta = (sa[0] + sa[2]) + (sa[1] + sa[3]);
+    let mut tb = (sb[0] + sb[2]) + (sb[1] + sb[3]);
     for ((w, a), b) in wr.iter().zip(ar).zip(br) {
         ta += w * a;
         tb += w * b;

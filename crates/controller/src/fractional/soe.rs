@@ -42,52 +42,59 @@
 //! - The recursion is kept as `U ← U + (f − d_j U)` with `d_j = 1 − r_j = −expm1(−λ_j)`.
 //!   A stored `r_j` near 1 carries an absolute rounding error of about 1e-16, a relative
 //!   error of `λ_j` of `1e-16/λ_j`, which grows in `r_j^k` to `k · 1e-16` (1e-10 at
-//!   `k = 10⁶`); `d_j` keeps `λ_j`'s full relative precision. The addition is compensated
-//!   (Kahan), because a decrement `d_j U` of a few units in the last place of `U` would
-//!   be rounded the same way at every step: the same `k · 1e-16` drift (3e-12 at 10⁶
-//!   steps for `γ = −0.9` without it).
-//! - States that have decayed below 1e-60 of their channel's largest are set to zero
-//!   every 16 steps, so that no subnormal number (ten times slower, and stuck: `U − d U`
-//!   rounds back to `U` there) enters the step once an input stops.
+//!   `k = 10⁶`); `d_j` keeps `λ_j`'s full relative precision. The addition is plain:
+//!   a decrement `d_j U` of a few units in the last place of `U` is rounded the same way
+//!   at every step, a drift of the decay of up to `k · 1e-16`, but in the outputs it stays
+//!   at 3e-12 of the largest over 10⁶ steps (`γ = −0.9`, the worst order); a compensated
+//!   (Kahan) addition removed it at three times the cost of a step.
+//! - States below 1e-280 are set to zero every 16 steps, so that no subnormal number
+//!   (ten times slower, and stuck: `U − d U` rounds back to `U` there) enters the step
+//!   once an input stops.
 //! - Nodes with `N λ_j < 1e-18` have `r_j^k = 1` to that precision for every `k ≤ N`:
 //!   their gains are summed into one node with `d = 0`, a running sum. This is where a
 //!   large part of the weight lies for `γ` close to −1 (`c_j ∝ λ_j^(1+γ)` decays slowly),
 //!   and it keeps subnormal `d_j` out of the step.
 //! - Nodes whose gain is below `1e-20 |w_N|` are dropped (`w_N` the smallest tail weight).
-//! - The nodes run from `x = ln(3N)` (`λ ≈ 3`, `r^K = e^(−96)`) down to where the node's
+//! - The nodes run from `x = ln(3N)` (`λ ≈ 3`, `r^K = e^(−24)`) down to where the node's
 //!   `c_j` falls below `1e-30` of the largest.
 //!
-//! With `HEAD = 32` and `Δ = 0.25` (44 exponentials at `N = 10³`, 58 at `3·10⁴`, 72 at
-//! `10⁶`) the weights the operator applies (its impulse response) match the exact
-//! recursion to 1.4e-13 relative for every `HEAD ≤ k ≤ N ≤ 10⁶` and
-//! `γ ∈ {−0.99, ±0.9, ±0.5, ±0.1}`, the level of the recursion's own rounding; `Δ = 0.3`
-//! gives 5e-12, `Δ = 0.35` 4e-10 (test `soe_tail_weights_match_the_recursion`).
+//! With `HEAD = 8` and `Δ = 0.35` (35 exponentials at `N = 10³`, 44 at `3·10⁴`, 54 at
+//! `10⁶`) the outputs match the exact sum to 3e-12 of their largest value over 10⁶
+//! steps for `γ ∈ {±0.1, ±0.5, ±0.9}`, against a requirement of 1e-10 (test
+//! `gl_fast_equals_gl_full_over_a_million_steps`). The weights the operator applies (its
+//! impulse response) match the exact recursion to 1e-11 relative for `γ ≤ −0.5` and to
+//! 4.4e-10 for `γ = 0.9`, whose tail weights are tiny (test
+//! `soe_tail_weights_match_the_recursion`). The alternatives measured: `Δ = 0.25` and
+//! `HEAD = 32` (58 exponentials at `3·10⁴`) give outputs within 1e-13; `Δ = 0.3`, 1e-13
+//! with 51 exponentials; `Δ = 0.4`, 2e-10, beyond the requirement; a head shorter than 8
+//! (`HEAD = 4`) 2e-9. The head's length barely changes the number of exponentials (one
+//! more from 32 down to 8), so the short head is cheaper.
 
 use std::f64::consts::PI;
 
 /// Number of leading weights kept exact.
-pub const HEAD: usize = 32;
+pub const HEAD: usize = 8;
 
 /// Spacing `Δ` of the trapezoidal rule in `x`.
-pub const SPACING: f64 = 0.25;
+pub const SPACING: f64 = 0.35;
 
 /// One exponential of the tail: `a r^(k−HEAD)` with `r = 1 − decay`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Node {
+struct Node {
     /// `d = 1 − r`.
-    pub(crate) decay: f64,
+    decay: f64,
     /// `a = c r^HEAD`.
-    pub(crate) gain: f64,
+    gain: f64,
 }
 
 /// The immutable kernel of the `gl-fast` operator for one `(γ, h, N)`: the exact head
 /// weights, the exponentials of the tail and the scale `h^(−γ)`.
 ///
 /// Computing it costs about 6 µs at `N = 3·10⁴`; it is meant to be built once and shared
-/// (`Arc<SoeKernel>`) by every run with the same order, step and horizon. The tail
-/// weights `w_k`, `HEAD ≤ k ≤ N`, are reproduced to better than 1e-12 relative for
-/// `γ ∈ {±0.1, ±0.5, ±0.9}` and `N ≤ 10⁶` (checked by the tests; 1.4e-13 measured);
-/// beyond `N` the accuracy degrades slowly.
+/// (`Arc<SoeKernel>`) by every run with the same order, step and horizon. The outputs
+/// of the operator match the exact sum to 3e-12 of their largest value over `N ≤ 10⁶`
+/// steps for `γ ∈ {±0.1, ±0.5, ±0.9}` (checked by the tests); beyond `N` the accuracy
+/// degrades slowly.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SoeKernel {
     gamma: f64,
@@ -96,7 +103,9 @@ pub struct SoeKernel {
     scale: f64,
     /// Head weights in reverse order: `reversed[HEAD − 1 − k] = w_k`.
     reversed: Vec<f64>,
-    nodes: Vec<Node>,
+    /// `d_j` of every node, then `a_j` of every node: two arrays that a step runs through
+    /// with packed operations.
+    coefficients: Vec<f64>,
 }
 
 impl SoeKernel {
@@ -110,7 +119,8 @@ impl SoeKernel {
         let mut reversed = super::gl_weights(gamma, HEAD);
         reversed.reverse();
         let nodes = if horizon <= HEAD { Vec::new() } else { tail_nodes(gamma, horizon) };
-        Self { gamma, h, horizon, scale: h.powf(-gamma), reversed, nodes }
+        let coefficients = nodes.iter().map(|n| n.decay).chain(nodes.iter().map(|n| n.gain)).collect();
+        Self { gamma, h, horizon, scale: h.powf(-gamma), reversed, coefficients }
     }
 
     /// Whether this is the kernel for `(gamma, h, horizon)`.
@@ -130,7 +140,7 @@ impl SoeKernel {
 
     /// Number of exponentials in the tail (recursive states per channel).
     pub fn node_count(&self) -> usize {
-        self.nodes.len()
+        self.coefficients.len() / 2
     }
 
     /// The weight the operator applies to `f[n−k]`: exact for `k < HEAD`, the sum of
@@ -140,7 +150,8 @@ impl SoeKernel {
             return self.reversed[HEAD - 1 - k];
         }
         let m = (k - HEAD) as f64;
-        self.nodes.iter().map(|n| n.gain * (m * (-n.decay).ln_1p()).exp()).sum()
+        let (decay, gain) = self.nodes();
+        decay.iter().zip(gain).map(|(d, a)| a * (m * (-d).ln_1p()).exp()).sum()
     }
 
     pub(crate) fn scale(&self) -> f64 {
@@ -151,8 +162,9 @@ impl SoeKernel {
         &self.reversed
     }
 
-    pub(crate) fn nodes(&self) -> &[Node] {
-        &self.nodes
+    /// `(d_j, a_j)` of the tail's exponentials, as two arrays of equal length.
+    pub(crate) fn nodes(&self) -> (&[f64], &[f64]) {
+        self.coefficients.split_at(self.node_count())
     }
 }
 
