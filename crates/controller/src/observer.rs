@@ -2,6 +2,7 @@
 //! `φ̂ = z + L η`, `ż = −L z − L (L η + M̄⁻¹ B̄ τ)`, so that `d/dt φ̂ = L (φ − φ̂)`,
 //! integrated with forward Euler at the control rate.
 
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use wmr_model::{CHANNELS, Dynamics, Field, Parameters, PlantParams, Slot, Violations, positive};
 
@@ -57,20 +58,21 @@ impl Parameters for ObserverParams {
 #[derive(Debug, Clone, Copy)]
 pub struct FaultObserver {
     enabled: bool,
-    gain: [f64; 2],
+    /// The diagonal of `L`.
+    gain: Vector2<f64>,
     dynamics: Dynamics,
-    z: [f64; 2],
+    z: Vector2<f64>,
 }
 
 impl FaultObserver {
     /// An observer of `plant` started with `z[0] = −L η(0)`, so that `φ̂[0] = 0`.
     pub fn new(params: &ObserverParams, plant: &PlantParams, initial_velocity: [f64; 2]) -> Self {
-        let l = params.gain;
+        let l = Vector2::from(params.gain);
         Self {
             enabled: params.enabled,
             gain: l,
             dynamics: plant.dynamics(),
-            z: [-l[0] * initial_velocity[0], -l[1] * initial_velocity[1]],
+            z: -l.component_mul(&Vector2::from(initial_velocity)),
         }
     }
 
@@ -80,7 +82,7 @@ impl FaultObserver {
         if !self.enabled {
             return [0.0; 2];
         }
-        [self.z[0] + self.gain[0] * velocity[0], self.z[1] + self.gain[1] * velocity[1]]
+        (self.z + self.gain.component_mul(&Vector2::from(velocity))).into()
     }
 
     /// `z[n+1] = z[n] + h (−L z[n] − L (L η[n] + M̄⁻¹ B̄ τ[n]))` with the applied torque.
@@ -89,10 +91,9 @@ impl FaultObserver {
         if !self.enabled {
             return;
         }
-        let a = self.dynamics.acceleration(applied);
-        for (((z, l), eta), a) in self.z.iter_mut().zip(self.gain).zip(velocity).zip(a) {
-            *z += h * (-l * *z - l * (l * eta + a));
-        }
+        let (l, z) = (self.gain, self.z);
+        let a = self.dynamics.acceleration(applied.into());
+        self.z += (-l.component_mul(&z) - l.component_mul(&(l.component_mul(&Vector2::from(velocity)) + a))) * h;
     }
 }
 

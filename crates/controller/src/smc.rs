@@ -5,6 +5,7 @@
 //! τ = B̄⁻¹ M̄ ( η̇_c − φ̂ + λ ⊙ D^α g(e) + u_r )
 //! ```
 
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use wmr_model::{Command, Dynamics, Experiment, FeedbackLaw, Measurement};
 
@@ -47,7 +48,7 @@ pub struct SmcController {
     surface: Surface,
     reaching: ReachingLaw,
     observer: FaultObserver,
-    previous_command: Option<[f64; 2]>,
+    previous_command: Option<Vector2<f64>>,
     /// `σ(s)` of the last command, for the update of the reaching law's state.
     last_sigma: [f64; 2],
 }
@@ -79,26 +80,20 @@ impl SmcController {
 impl FeedbackLaw for SmcController {
     #[inline]
     fn command(&mut self, m: &Measurement) -> Command {
-        let eta_c = velocity_command(&self.gains, m);
+        let eta_c = Vector2::from(velocity_command(&self.gains, m));
         // η̇_c by backward difference at the control rate, η̇_c[0] = 0.
-        let eta_c_dot = match self.previous_command {
-            Some(p) => [(eta_c[0] - p[0]) * self.rate, (eta_c[1] - p[1]) * self.rate],
-            None => [0.0; 2],
-        };
+        let eta_c_dot = self.previous_command.map_or(Vector2::zeros(), |p| (eta_c - p) * self.rate);
         self.previous_command = Some(eta_c);
-        let e = [eta_c[0] - m.velocity[0], eta_c[1] - m.velocity[1]];
-        let sv = self.surface.step(e);
-        let sigma = self.reaching.switching(sv.s);
+        let e = eta_c - Vector2::from(m.velocity);
+        let sv = self.surface.step(e.into());
+        let s = sv.s.into();
+        let sigma = self.reaching.switching(s);
         self.last_sigma = sigma;
-        let u_r = self.reaching.term_with(sv.s, sigma);
-        let phi_hat = self.observer.estimate(m.velocity);
-        let accel: [f64; 2] = std::array::from_fn(|i| eta_c_dot[i] - phi_hat[i] + sv.lambda_derivative[i] + u_r[i]);
-        Command {
-            torque: self.dynamics.torque_for(accel),
-            velocity_command: eta_c,
-            surface: sv.s,
-            fault_estimate: phi_hat,
-        }
+        let u_r = Vector2::from(self.reaching.term_with(s, sigma));
+        let phi_hat = Vector2::from(self.observer.estimate(m.velocity));
+        // τ = B̄⁻¹ M̄ (η̇_c − φ̂ + λ ⊙ D^α g(e) + u_r)
+        let torque = self.dynamics.torque_for(eta_c_dot - phi_hat + sv.lambda_derivative + u_r);
+        Command { torque: torque.into(), velocity_command: eta_c.into(), surface: s, fault_estimate: phi_hat.into() }
     }
 
     #[inline]

@@ -4,6 +4,7 @@
 
 use std::borrow::Cow;
 
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use wmr_model::{CHANNELS, Field, Named, Parameters, Slot, positive};
 
@@ -138,21 +139,21 @@ pub fn power_error(e: [f64; 2], epsilon: f64) -> [f64; 2] {
 /// The running state of a sliding surface over one simulation.
 #[derive(Debug, Clone, Default)]
 pub struct Surface {
-    lambda: [f64; 2],
+    lambda: Vector2<f64>,
     epsilon: f64,
     /// `1 / h`.
     rate: f64,
     integral: FractionalIntegral,
-    previous: [f64; 2],
+    previous: Vector2<f64>,
 }
 
 /// The surface's value at one step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SurfaceValue {
     /// `s = e + λ ⊙ D^(α−1) g(e)`.
-    pub s: [f64; 2],
+    pub s: Vector2<f64>,
     /// `λ ⊙ D^α g(e)`, the term of the equivalent control.
-    pub lambda_derivative: [f64; 2],
+    pub lambda_derivative: Vector2<f64>,
 }
 
 impl Surface {
@@ -171,7 +172,7 @@ impl Surface {
             FractionalMethod::GlFast => integral.reset_fast_for(gamma, h, steps),
             FractionalMethod::GlShort => integral.reset_short(gamma, h, steps, params.memory_steps(h)),
         }
-        Self { lambda: params.lambda, epsilon, rate: 1.0 / h, integral, previous: [0.0; 2] }
+        Self { lambda: params.lambda.into(), epsilon, rate: 1.0 / h, integral, previous: Vector2::zeros() }
     }
 
     /// Feeds the velocity error `e[n]` and returns the surface at step `n`.
@@ -181,12 +182,12 @@ impl Surface {
     #[inline]
     pub fn step(&mut self, e: [f64; 2]) -> SurfaceValue {
         let g = power_error(e, self.epsilon);
-        let i = self.integral.push(g);
-        let d = [(i[0] - self.previous[0]) * self.rate, (i[1] - self.previous[1]) * self.rate];
+        let i = Vector2::from(self.integral.push(g));
+        let d = (i - self.previous) * self.rate;
         self.previous = i;
         SurfaceValue {
-            s: [e[0] + self.lambda[0] * i[0], e[1] + self.lambda[1] * i[1]],
-            lambda_derivative: [self.lambda[0] * d[0], self.lambda[1] * d[1]],
+            s: Vector2::from(e) + self.lambda.component_mul(&i),
+            lambda_derivative: self.lambda.component_mul(&d),
         }
     }
 

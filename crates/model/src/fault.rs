@@ -1,6 +1,7 @@
 //! The actuator fault (docs/model.md §2): loss of effectiveness `ρ` and a sinusoidal bias
 //! `b sin(w t)` from the onset `T_f` on, optionally ramped in over `T_ramp`.
 
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 use crate::params::{Field, Parameters, Slot, WHEELS, non_negative};
@@ -152,11 +153,9 @@ impl StepFault {
         if k == 0.0 {
             return torque;
         }
-        let bias = self.bias[i];
-        [
-            (1.0 - k * fault.loss[0]) * torque[0] + k * fault.bias[0] * bias,
-            (1.0 - k * fault.loss[1]) * torque[1] + k * fault.bias[1] * bias,
-        ]
+        // τ_F = (1 − k ρ) ⊙ τ_a + k b sin(w t).
+        let (loss, bias) = (Vector2::from(fault.loss), Vector2::from(fault.bias));
+        ((Vector2::repeat(1.0) - loss * k).component_mul(&Vector2::from(torque)) + bias * k * self.bias[i]).into()
     }
 }
 

@@ -1,6 +1,7 @@
 //! The differential-drive plant (docs/model.md §1): unicycle kinematics driven by the wheel
 //! torques through `M̄ η̇ = B̄ τ_F`, with the optional actuator saturation.
 
+use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
 use crate::params::{CHANNELS, Field, Parameters, Range, Slot, positive};
@@ -45,13 +46,28 @@ impl PlantParams {
         [half_r * (force + moment), half_r * (force - moment)]
     }
 
+    /// The inertia matrix `M̄ = diag(m, I)`.
+    pub fn mass_matrix(&self) -> Matrix2<f64> {
+        Matrix2::from_diagonal(&Vector2::new(self.mass, self.inertia))
+    }
+
+    /// The input matrix `B̄ = (1/r) [[1, 1], [R, −R]]` (torques `[τ1, τ2]` to the
+    /// generalised forces of `[v, ω]`).
+    pub fn input_matrix(&self) -> Matrix2<f64> {
+        let (r, big_r) = (self.wheel_radius, self.half_track);
+        Matrix2::new(1.0, 1.0, big_r, -big_r) / r
+    }
+
     /// The matrices of the dynamics, computed once for a run ([`Dynamics`]).
+    ///
+    /// # Panics
+    /// If `M̄` or `B̄` is singular (a non-positive parameter, which validation rejects).
     pub fn dynamics(&self) -> Dynamics {
-        let r = self.wheel_radius;
-        let (a_v, a_w) = (1.0 / (self.mass * r), self.half_track / (self.inertia * r));
-        let half_r = 0.5 * r;
-        let (t_v, t_w) = (half_r * self.mass, half_r * self.inertia / self.half_track);
-        Dynamics { accel: [[a_v, a_v], [a_w, -a_w]], torque: [[t_v, t_w], [t_v, -t_w]] }
+        let (mass, input) = (self.mass_matrix(), self.input_matrix());
+        let singular = "M̄ and B̄ are invertible for positive parameters";
+        let accel = mass.try_inverse().expect(singular) * input;
+        let torque = input.try_inverse().expect(singular) * mass;
+        Dynamics { accel, torque }
     }
 
     /// The torque the wheels actually receive: `clamp(τ, −τ_max, τ_max)` per wheel.
@@ -89,30 +105,28 @@ impl Parameters for PlantParams {
 /// The constant matrices of the velocity dynamics for one [`PlantParams`]: `M̄⁻¹ B̄`
 /// (torques to accelerations) and its inverse `B̄⁻¹ M̄` (accelerations to torques), so
 /// that a step multiplies where [`PlantParams::acceleration`] divides. Equal to those
-/// methods up to rounding.
+/// methods up to rounding; a plant with a full inertia matrix or other wheels changes
+/// only the two matrices.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Dynamics {
-    accel: [[f64; 2]; 2],
-    torque: [[f64; 2]; 2],
+    /// `M̄⁻¹ B̄`.
+    pub accel: Matrix2<f64>,
+    /// `B̄⁻¹ M̄`.
+    pub torque: Matrix2<f64>,
 }
 
 impl Dynamics {
-    /// `M̄⁻¹ B̄ τ`.
+    /// `η̇ = M̄⁻¹ B̄ τ`.
     #[inline]
-    pub fn acceleration(&self, torque: [f64; 2]) -> [f64; 2] {
-        mul(&self.accel, torque)
+    pub fn acceleration(&self, torque: Vector2<f64>) -> Vector2<f64> {
+        self.accel * torque
     }
 
-    /// `B̄⁻¹ M̄ a`.
+    /// `τ = B̄⁻¹ M̄ a`.
     #[inline]
-    pub fn torque_for(&self, accel: [f64; 2]) -> [f64; 2] {
-        mul(&self.torque, accel)
+    pub fn torque_for(&self, accel: Vector2<f64>) -> Vector2<f64> {
+        self.torque * accel
     }
-}
-
-#[inline]
-fn mul(m: &[[f64; 2]; 2], x: [f64; 2]) -> [f64; 2] {
-    [m[0][0] * x[0] + m[0][1] * x[1], m[1][0] * x[0] + m[1][1] * x[1]]
 }
 
 /// The full plant state `[x, y, θ, v, ω]` (pose in the world frame, body velocities).
@@ -166,8 +180,8 @@ pub(crate) fn derivative(
 ) -> PlantState {
     let [_, _, _, v, omega] = *state;
     let [cos, sin] = heading;
-    let [dv, domega] = dynamics.acceleration(delivered);
-    [v * cos, v * sin, omega, dv, domega]
+    let a = dynamics.acceleration(delivered.into());
+    [v * cos, v * sin, omega, a.x, a.y]
 }
 
 #[cfg(test)]
@@ -195,8 +209,8 @@ mod tests {
             PlantParams { mass: 3.0, inertia: 0.2, half_track: 0.2, wheel_radius: 0.07, ..PlantParams::default() };
         let d = plant.dynamics();
         for x in [[1.0, 0.0], [0.0, 1.0], [2.5, -0.75]] {
-            let (a, b) = (d.acceleration(x), plant.acceleration(x));
-            let (t, u) = (d.torque_for(x), plant.torque_for(x));
+            let (a, b) = (d.acceleration(x.into()), plant.acceleration(x));
+            let (t, u) = (d.torque_for(x.into()), plant.torque_for(x));
             for i in 0..2 {
                 assert!((a[i] - b[i]).abs() <= 1e-15 * b[i].abs().max(1.0), "{a:?} vs {b:?}");
                 assert!((t[i] - u[i]).abs() <= 1e-15 * u[i].abs().max(1.0), "{t:?} vs {u:?}");

@@ -3,6 +3,7 @@
 //! period with classical RK4; a run that leaves the finite numbers or strays too far from
 //! the reference ends as diverged, never as a panic.
 
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 use crate::angle::rotate;
@@ -283,7 +284,8 @@ pub fn simulate_guarded<L: FeedbackLaw, P: Probe>(
         let applied = plant.saturate(command.torque);
         let step_fault = rk4.fault_over(t);
         let delivered = step_fault.delivered(fault, Stage::Start, applied);
-        let phi = rk4.dynamics.acceleration([delivered[0] - applied[0], delivered[1] - applied[1]]);
+        // φ = M̄⁻¹ B̄ (τ_F − τ_a).
+        let phi = rk4.dynamics.acceleration(Vector2::from(delivered) - Vector2::from(applied)).into();
         let sample = StepSample { measurement: m, command, applied, delivered, fault: phi };
         probe.record(&sample);
         law.update(&m, applied);
