@@ -96,16 +96,23 @@ impl FaultParams {
         FaultClock { half: turn(0.5 * h), full: turn(h) }
     }
 
-    /// The fault at the three instants at which an RK4 step from `t` to `t + h` evaluates
-    /// it: `t`, `t + h/2` and just before `t + h`. One `sin_cos(w t)` gives the bias at all
-    /// three, by the angle-addition formula with the `clock`'s rotations.
+    /// The bias phase `[cos(w t), sin(w t)]`.
     #[inline]
-    pub(crate) fn over_step(&self, clock: &FaultClock, t: f64, h: f64) -> StepFault {
+    pub(crate) fn phase(&self, t: f64) -> [f64; 2] {
+        let (sin, cos) = (self.frequency * t).sin_cos();
+        [cos, sin]
+    }
+
+    /// The fault at the three instants at which an RK4 step from `t` to `t + h` evaluates
+    /// it: `t`, `t + h/2` and just before `t + h`, from the `phase` at `t`
+    /// ([`FaultParams::phase`]) by the angle-addition formula with the `clock`'s rotations.
+    #[inline]
+    pub(crate) fn over_step(&self, clock: &FaultClock, t: f64, h: f64, phase: [f64; 2]) -> StepFault {
         let severity = [self.severity(t), self.severity(t + 0.5 * h), self.severity_before(t + h)];
         if severity == [0.0; 3] {
             return StepFault { severity, bias: [0.0; 3] };
         }
-        let (sin, cos) = (self.frequency * t).sin_cos();
+        let [cos, sin] = phase;
         let later = |[c, s]: [f64; 2]| sin * c + cos * s;
         StepFault { severity, bias: [sin, later(clock.half), later(clock.full)] }
     }
@@ -123,6 +130,15 @@ impl FaultParams {
 pub(crate) struct FaultClock {
     half: [f64; 2],
     full: [f64; 2],
+}
+
+impl FaultClock {
+    /// The phase one step after `phase`.
+    #[inline]
+    pub(crate) fn advance(&self, phase: [f64; 2]) -> [f64; 2] {
+        let ([c, s], [cf, sf]) = (phase, self.full);
+        [c * cf - s * sf, s * cf + c * sf]
+    }
 }
 
 /// The severity and the bias `sin(w t)` at the three instants of one RK4 step: its
@@ -239,7 +255,7 @@ mod tests {
             let clock = fault.clock(h);
             for n in [0, 9_999, 10_000, 10_001, 10_400, 29_999] {
                 let t = n as f64 * h;
-                let step = fault.over_step(&clock, t, h);
+                let step = fault.over_step(&clock, t, h, fault.phase(t));
                 let tau = [1.5, -0.5];
                 for (stage, want) in [
                     (Stage::Start, fault.delivered(t, tau)),

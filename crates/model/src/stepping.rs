@@ -217,6 +217,12 @@ pub enum Termination {
     },
 }
 
+/// How many steps the loop carries the cosine and sine of the heading and of the bias
+/// phase by rotation (one multiply-add pair per step instead of a `sin_cos`) before it
+/// computes them afresh: each rotation adds a rounding error of about 1e-16, so they stay
+/// within about 1e-14 of `sin_cos` of the current angle.
+const RESYNC_EVERY: usize = 64;
+
 /// How many steps a run takes between two questions to its guard ([`simulate_guarded`]):
 /// often enough that a run of any length stops within milliseconds, rarely enough to
 /// cost nothing.
@@ -257,6 +263,9 @@ pub fn simulate_guarded<L: FeedbackLaw, P: Probe>(
         steps: n,
     };
 
+    // The cosine and sine of the heading and of the bias phase, carried from step to step
+    // by rotation and recomputed every RESYNC_EVERY steps.
+    let (mut heading, mut phase) = ([1.0, 0.0], [1.0, 0.0]);
     for n in 0..steps {
         if n % GUARD_INTERVAL == 0 && n > 0 && !keep_going(n) {
             return Outcome { termination: Termination::Stopped { time: n as f64 * h }, steps: n };
@@ -275,21 +284,26 @@ pub fn simulate_guarded<L: FeedbackLaw, P: Probe>(
                 format!("position error {distance:.3} m exceeds the bound {} m", solver.divergence_bound),
             );
         }
-        let (sin, cos) = theta.sin_cos();
-        let m = Measurement { n, t, pose: [x, y, theta], velocity: [v, omega], reference: r, heading: [cos, sin] };
+        if n % RESYNC_EVERY == 0 {
+            let (sin, cos) = theta.sin_cos();
+            (heading, phase) = ([cos, sin], fault.phase(t));
+        }
+        let m = Measurement { n, t, pose: [x, y, theta], velocity: [v, omega], reference: r, heading };
         let command = law.command(&m);
         if !command.torque.iter().all(|u| u.is_finite()) {
             return diverged(n, format!("non-finite torque {:?}", command.torque));
         }
         let applied = plant.saturate(command.torque);
-        let step_fault = rk4.fault_over(t);
+        let step_fault = rk4.fault_over(t, phase);
         let delivered = step_fault.delivered(fault, Stage::Start, applied);
         // φ = M̄⁻¹ B̄ (τ_F − τ_a).
         let phi = rk4.dynamics.acceleration(Vector2::from(delivered) - Vector2::from(applied)).into();
         let sample = StepSample { measurement: m, command, applied, delivered, fault: phi };
         probe.record(&sample);
         law.update(&m, applied);
-        state = rk4.step(&state, m.heading, &step_fault, applied);
+        state = rk4.step(&state, heading, &step_fault, applied);
+        heading = rotate(heading, state[2] - theta);
+        phase = rk4.clock.advance(phase);
     }
     if !state.iter().all(|s| s.is_finite()) {
         return diverged(steps, format!("non-finite state {state:?}"));
@@ -314,10 +328,10 @@ impl<'a> Rk4<'a> {
         Self { fault, dynamics: plant.dynamics(), clock: fault.clock(h), h, half: 0.5 * h, sixth: h / 6.0 }
     }
 
-    /// The fault over the step from `t`.
+    /// The fault over the step from `t`, where the bias phase is `phase`.
     #[inline]
-    pub(crate) fn fault_over(&self, t: f64) -> StepFault {
-        self.fault.over_step(&self.clock, t, self.h)
+    pub(crate) fn fault_over(&self, t: f64, phase: [f64; 2]) -> StepFault {
+        self.fault.over_step(&self.clock, t, self.h, phase)
     }
 
     /// One step from `state` (whose heading has the cosine and sine `heading`) with
@@ -357,7 +371,8 @@ mod tests {
         let rk4 = Rk4::new(&PlantParams::default(), fault, h);
         (0..steps).fold(state, |s, n| {
             let (sin, cos) = s[2].sin_cos();
-            rk4.step(&s, [cos, sin], &rk4.fault_over(n as f64 * h), torque)
+            let t = n as f64 * h;
+            rk4.step(&s, [cos, sin], &rk4.fault_over(t, fault.phase(t)), torque)
         })
     }
 
@@ -446,6 +461,45 @@ mod tests {
         assert_eq!(out.termination, Termination::Stopped { time: 3.0 * GUARD_INTERVAL as f64 * 1e-3 });
         let whole = simulate(&experiment, &mut Idle, &mut NoProbe);
         assert_eq!((whole.termination, whole.steps), (Termination::Completed, 10_000));
+    }
+
+    #[test]
+    fn the_carried_heading_and_bias_phase_stay_those_of_sin_cos() {
+        // A spinning robot under no torque with the bias on from t = 0: the heading's
+        // cosine and sine and the delivered bias, carried by rotation between two
+        // recomputations, against sin_cos of the angle at every step.
+        struct Idle;
+        impl FeedbackLaw for Idle {
+            fn command(&mut self, _m: &Measurement) -> Command {
+                Command::default()
+            }
+            fn update(&mut self, _m: &Measurement, _applied: [f64; 2]) {}
+        }
+        struct Worst(f64, f64);
+        impl Probe for Worst {
+            fn record(&mut self, s: &StepSample) {
+                let m = &s.measurement;
+                let (sin, cos) = m.pose[2].sin_cos();
+                self.0 = self.0.max((m.heading[0] - cos).abs()).max((m.heading[1] - sin).abs());
+                let bias = 2.0 * (3.0 * m.t).sin();
+                self.1 = self.1.max((s.delivered[0] - bias).abs()).max((s.delivered[1] - bias).abs());
+            }
+        }
+        let fault =
+            FaultParams { enabled: true, onset: 0.0, loss: [0.5, 0.5], bias: [2.0, 2.0], frequency: 3.0, ramp: 0.0 };
+        let experiment = Experiment {
+            plant: PlantParams::default(),
+            initial: InitialState { pose: [0.0, 0.0, 0.3], velocity: [0.0, 7.0] },
+            trajectory: Trajectory::Circle,
+            reference: ReferenceParams::default(),
+            fault,
+            solver: SolverParams { duration: 50.0, divergence_bound: 1e9, ..SolverParams::default() },
+        };
+        let mut worst = Worst(0.0, 0.0);
+        let out = simulate(&experiment, &mut Idle, &mut worst);
+        assert_eq!(out.termination, Termination::Completed);
+        println!("heading within {:.1e}, bias within {:.1e}", worst.0, worst.1);
+        assert!(worst.0 < 1e-13 && worst.1 < 1e-13, "heading off by {:e}, bias by {:e}", worst.0, worst.1);
     }
 
     #[test]
