@@ -31,9 +31,9 @@ pub struct CostModel {
 }
 
 impl CostModel {
-    /// Figures of a default 30 s run on a 2-core machine: 6.4 ms for `ismc-sta`,
-    /// 267 ms for `fosmc-sta` with `gl-full`.
-    pub const REFERENCE: CostModel = CostModel { integral: 2.1e-7, fractional: 2.2e-7, fast: 3.4e-7, history: 2.9e-10 };
+    /// Figures of a default 30 s run on a 2-core machine (docs/performance.md): 3.4 ms for
+    /// `ismc-sta`, 5.2 ms for `fosmc-sta` with `gl-fast`, 195 ms with `gl-full`.
+    pub const REFERENCE: CostModel = CostModel { integral: 1.1e-7, fractional: 1.4e-7, fast: 1.7e-7, history: 2.1e-10 };
 
     /// Calibrates the model with short probe runs (well under a second in all).
     pub fn calibrate() -> Self {
@@ -104,14 +104,14 @@ mod tests {
         fractional.surface.method = FractionalMethod::GlFull;
         let integral = Scenario { preset: Preset::ISMC_STA, ..Scenario::default() };
         let ratio = model.run_seconds(&fractional) / model.run_seconds(&integral);
-        assert!((ratio - (2.2e-7 + 2.9e-10 * 30_000.0) / 2.1e-7).abs() < 1e-9, "{ratio}");
+        assert!((ratio - (1.4e-7 + 2.1e-10 * 30_000.0) / 1.1e-7).abs() < 1e-9, "{ratio}");
         let mut long = fractional;
         long.solver.duration = 300.0;
         let growth = model.run_seconds(&long) / model.run_seconds(&fractional);
         assert!(growth > 90.0 && growth < 100.0, "ten times the steps, nearly a hundred times the cost: {growth}");
         let mut at_zero = fractional;
         at_zero.surface.alpha = 0.0;
-        assert_eq!(model.run_seconds(&at_zero), 2.2e-7 * 30_000.0);
+        assert_eq!(model.run_seconds(&at_zero), 1.4e-7 * 30_000.0);
         let fast = Scenario { preset: Preset::FOSMC_STA, ..Scenario::default() };
         let mut long_fast = fast;
         long_fast.solver.duration = 300.0;
@@ -119,7 +119,7 @@ mod tests {
         let mut short = fractional;
         short.surface.method = FractionalMethod::GlShort;
         let full_window = short.surface.memory_steps(1e-3) as f64;
-        let expected = 2.2e-7 * 30_000.0 + 2.9e-10 * (2.0 * full_window * 30_000.0 - full_window * full_window);
+        let expected = 1.4e-7 * 30_000.0 + 2.1e-10 * (2.0 * full_window * 30_000.0 - full_window * full_window);
         assert!((model.run_seconds(&short) - expected).abs() < 1e-12);
     }
 }
