@@ -1,6 +1,7 @@
 //! The differential-drive plant (docs/model.md §1): unicycle kinematics driven by the wheel
 //! torques through `M̄ η̇ = B̄ τ_F`, with the optional actuator saturation.
 
+use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
 use crate::params::{CHANNELS, Field, Parameters, Range, Slot, positive};
@@ -45,6 +46,30 @@ impl PlantParams {
         [half_r * (force + moment), half_r * (force - moment)]
     }
 
+    /// The inertia matrix `M̄ = diag(m, I)`.
+    pub fn mass_matrix(&self) -> Matrix2<f64> {
+        Matrix2::from_diagonal(&Vector2::new(self.mass, self.inertia))
+    }
+
+    /// The input matrix `B̄ = (1/r) [[1, 1], [R, −R]]` (torques `[τ1, τ2]` to the
+    /// generalised forces of `[v, ω]`).
+    pub fn input_matrix(&self) -> Matrix2<f64> {
+        let (r, big_r) = (self.wheel_radius, self.half_track);
+        Matrix2::new(1.0, 1.0, big_r, -big_r) / r
+    }
+
+    /// The matrices of the dynamics, computed once for a run ([`Dynamics`]).
+    ///
+    /// # Panics
+    /// If `M̄` or `B̄` is singular (a non-positive parameter, which validation rejects).
+    pub fn dynamics(&self) -> Dynamics {
+        let (mass, input) = (self.mass_matrix(), self.input_matrix());
+        let singular = "M̄ and B̄ are invertible for positive parameters";
+        let accel = mass.try_inverse().expect(singular) * input;
+        let torque = input.try_inverse().expect(singular) * mass;
+        Dynamics { accel, torque }
+    }
+
     /// The torque the wheels actually receive: `clamp(τ, −τ_max, τ_max)` per wheel.
     #[inline]
     pub fn saturate(&self, torque: [f64; 2]) -> [f64; 2] {
@@ -75,6 +100,33 @@ impl Parameters for PlantParams {
             |s| Slot::OptionalReal(&mut s.torque_limit),
         ),
     ];
+}
+
+/// The constant matrices of the velocity dynamics for one [`PlantParams`]: `M̄⁻¹ B̄`
+/// (torques to accelerations) and its inverse `B̄⁻¹ M̄` (accelerations to torques), so
+/// that a step multiplies where [`PlantParams::acceleration`] divides. Equal to those
+/// methods up to rounding; a plant with a full inertia matrix or other wheels changes
+/// only the two matrices.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dynamics {
+    /// `M̄⁻¹ B̄`.
+    pub accel: Matrix2<f64>,
+    /// `B̄⁻¹ M̄`.
+    pub torque: Matrix2<f64>,
+}
+
+impl Dynamics {
+    /// `η̇ = M̄⁻¹ B̄ τ`.
+    #[inline]
+    pub fn acceleration(&self, torque: Vector2<f64>) -> Vector2<f64> {
+        self.accel * torque
+    }
+
+    /// `τ = B̄⁻¹ M̄ a`.
+    #[inline]
+    pub fn torque_for(&self, accel: Vector2<f64>) -> Vector2<f64> {
+        self.torque * accel
+    }
 }
 
 /// The full plant state `[x, y, θ, v, ω]` (pose in the world frame, body velocities).
@@ -117,13 +169,19 @@ impl Parameters for InitialState {
 /// Any finite number.
 const FINITE: Range = (f64::is_finite, "a finite number");
 
-/// Time derivative of the plant state for delivered wheel torques `τ_F`.
+/// Time derivative of the plant state for delivered wheel torques `τ_F`, with the heading
+/// given as `[cos θ, sin θ]` (the caller has them at hand).
 #[inline]
-pub(crate) fn derivative(plant: &PlantParams, state: &PlantState, delivered: [f64; 2]) -> PlantState {
-    let [_, _, theta, v, omega] = *state;
-    let (sin, cos) = theta.sin_cos();
-    let [dv, domega] = plant.acceleration(delivered);
-    [v * cos, v * sin, omega, dv, domega]
+pub(crate) fn derivative(
+    dynamics: &Dynamics,
+    state: &PlantState,
+    heading: [f64; 2],
+    delivered: [f64; 2],
+) -> PlantState {
+    let [_, _, _, v, omega] = *state;
+    let [cos, sin] = heading;
+    let a = dynamics.acceleration(delivered.into());
+    [v * cos, v * sin, omega, a.x, a.y]
 }
 
 #[cfg(test)]
@@ -143,6 +201,21 @@ mod tests {
         // Opposite torques spin in place: ω̇ = 2Rτ/(I r).
         let a = plant.acceleration([1.0, -1.0]);
         assert!(a[0] == 0.0 && (a[1] - 2.0 * 0.15 / (0.0675 * 0.05)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_precomputed_matrices_are_the_plant_s() {
+        let plant =
+            PlantParams { mass: 3.0, inertia: 0.2, half_track: 0.2, wheel_radius: 0.07, ..PlantParams::default() };
+        let d = plant.dynamics();
+        for x in [[1.0, 0.0], [0.0, 1.0], [2.5, -0.75]] {
+            let (a, b) = (d.acceleration(x.into()), plant.acceleration(x));
+            let (t, u) = (d.torque_for(x.into()), plant.torque_for(x));
+            for i in 0..2 {
+                assert!((a[i] - b[i]).abs() <= 1e-15 * b[i].abs().max(1.0), "{a:?} vs {b:?}");
+                assert!((t[i] - u[i]).abs() <= 1e-15 * u[i].abs().max(1.0), "{t:?} vs {u:?}");
+            }
+        }
     }
 
     #[test]
