@@ -267,7 +267,10 @@ pub fn check_slot(path: &str, range: Option<Range>, slot: Slot<'_>, out: &mut Vi
         Slot::OptionalReal(Some(x)) => out.check(ok(*x), path, *x, expected),
         Slot::Vector(v) => {
             for (i, x) in v.iter().enumerate() {
-                out.check(ok(*x), &format!("{path}[{i}]"), *x, expected);
+                // The element's path is only written out for a violation.
+                if !ok(*x) {
+                    out.check(false, &format!("{path}[{i}]"), *x, expected);
+                }
             }
         }
         Slot::OptionalReal(None) | Slot::Switch(_) | Slot::Choice(_) => {}
