@@ -88,6 +88,8 @@ macro_rules! metrics {
         /// Post-fault quantities are `None` when the run has no post-fault samples (fault
         /// disabled, or onset at or after the end).
         #[derive(Debug, Clone, Copy, PartialEq, Default)]
+        // The formulas write sample indices as `[n]`, which are not links.
+        #[allow(rustdoc::broken_intra_doc_links)]
         pub struct Metrics {
             $( #[doc = $doc] pub $field: kind!($kind), )*
         }

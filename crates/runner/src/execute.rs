@@ -74,7 +74,7 @@ pub struct Summary {
     pub total: usize,
     /// Rows written.
     pub written: usize,
-    /// Rows per status, in the order of [`Status::ALL`].
+    /// Rows per status, in the order of [`Status::ALL`](crate::simulation::Status::ALL).
     pub counts: [usize; 4],
     /// True if the execution stopped before doing every run.
     pub interrupted: bool,
