@@ -34,6 +34,8 @@ pub enum Command {
     Plan(PlanArgs),
     /// List every scenario parameter with its default value.
     Params,
+    /// Combine the shards of a split sweep (`wmr sweep --shard`) into one table.
+    Merge(MergeArgs),
 }
 
 /// Arguments of `wmr run`.
@@ -74,15 +76,24 @@ pub struct SweepArgs {
     /// Output folder [default: results/NAME, NAME from the sweep file].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Worker threads [default: one per core].
+    /// Worker threads [default: SLURM_CPUS_PER_TASK inside Slurm, else one per core].
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+    /// Run only shard I of N (1-based) into DIR/shards/I-of-N/: contiguous index ranges
+    /// balanced by estimated cost; `wmr merge DIR` combines the shards. Inside a Slurm
+    /// array job it defaults to the task's share, read from SLURM_ARRAY_TASK_ID,
+    /// SLURM_ARRAY_TASK_MIN, SLURM_ARRAY_TASK_COUNT and SLURM_ARRAY_TASK_STEP
+    /// (I = (ID − MIN) / STEP + 1, N = COUNT, so --array=0-3 and --array=1-4 both work);
+    /// WMR_SHARDS=N and WMR_SHARD_BASE=B (the array index of shard 1) override the count
+    /// and the minimum for an array that reruns only some shards.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
     /// Start over in a folder that holds a table or an interrupted sweep (the old table
     /// stays until the new sweep completes); with --resume, resume despite a changed
-    /// sweep file or build.
+    /// sweep file or build; with --shard, split a folder anew that holds another split.
     #[arg(long)]
     pub force: bool,
     /// Continue the interrupted sweep in the output folder: nothing that finished is
@@ -139,4 +150,26 @@ pub struct PlanArgs {
     /// Refuse sweeps with more runs than this.
     #[arg(long, value_name = "N", default_value_t = wmr_runner::sweep::DEFAULT_MAX_RUNS)]
     pub max_runs: usize,
+}
+
+/// Arguments of `wmr merge`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The output folder of the split sweep (the --out of `wmr sweep --shard`), holding
+    /// shards/; the merged runs.parquet and manifest.json are written there.
+    pub dir: PathBuf,
+    /// Only report each shard's state, the missing runs and the shards to rerun, without
+    /// writing; exit 0 when every shard is complete, 1 when some runs are missing.
+    #[arg(long)]
+    pub check: bool,
+    /// Write the table even when runs are missing: it is marked interrupted and the
+    /// manifest lists the missing runs.
+    #[arg(long)]
+    pub allow_missing: bool,
+    /// Replace a DIR/runs.parquet (or DIR/.journal) of an unsplit sweep.
+    #[arg(long)]
+    pub force: bool,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
 }

@@ -25,6 +25,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Sweep(args) => crate::sweep_command::sweep(args),
         Command::Plan(args) => plan(args),
         Command::Params => params(),
+        Command::Merge(args) => crate::merge_command::merge(args),
     }
 }
 

@@ -317,7 +317,7 @@ fn sync_dir(dir: &Path) -> Result<()> {
 /// Writes `path` atomically and durably: `write` fills (and flushes) a temporary file
 /// `temp` in the same folder; it is synced, renamed to `path`, and the folder is synced.
 /// Errors name `path`; the temporary file is removed on failure.
-fn write_atomically<T>(path: &Path, temp: &Path, write: impl FnOnce(File) -> Result<T>) -> Result<T> {
+pub(crate) fn write_atomically<T>(path: &Path, temp: &Path, write: impl FnOnce(File) -> Result<T>) -> Result<T> {
     let file = File::create(temp).map_err(io_error("write", path))?;
     let guard = TempFile { path: temp.to_owned(), armed: true };
     let handle = file.try_clone().map_err(io_error("write", path))?;
@@ -337,7 +337,7 @@ fn temp_beside(path: &Path) -> PathBuf {
     path.with_file_name(name)
 }
 
-fn properties(metadata: &[(String, String)]) -> WriterProperties {
+pub(crate) fn properties(metadata: &[(String, String)]) -> WriterProperties {
     let mut builder = WriterProperties::builder()
         .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).expect("valid zstd level")))
         .set_max_row_group_row_count(Some(ROW_GROUP_ROWS));
@@ -360,7 +360,7 @@ fn write_part(path: &Path, batch: &RecordBatch) -> Result<()> {
 
 /// Writes the footer and flushes. (Not `into_inner`, which loses the I/O error of the
 /// last flush.)
-fn finish(mut writer: ArrowWriter<File>, path: &Path) -> Result<()> {
+pub(crate) fn finish(mut writer: ArrowWriter<File>, path: &Path) -> Result<()> {
     writer.finish().map_err(parquet_error("write", path))?;
     Ok(())
 }
@@ -392,7 +392,7 @@ fn part_name(first: u64, last: u64) -> String {
 }
 
 /// `part-A.parquet` → `(A, A)`, `part-A-B.parquet` with `A < B` → `(A, B)`.
-fn parse_part_name(name: &str) -> Option<(u64, u64)> {
+pub(crate) fn parse_part_name(name: &str) -> Option<(u64, u64)> {
     let stem = name.strip_prefix("part-")?.strip_suffix(".parquet")?;
     let number = |s: &str| if !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit()) { s.parse().ok() } else { None };
     match stem.split_once('-') {

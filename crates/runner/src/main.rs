@@ -8,6 +8,7 @@
 
 mod cli;
 mod commands;
+mod merge_command;
 mod progress;
 mod sweep_command;
 

@@ -4,16 +4,24 @@
 
 use std::time::{SystemTime, UNIX_EPOCH};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::execute::Summary;
+use crate::shard::Shard;
 use crate::sweep::Sweep;
+
+/// Parquet key-value metadata key of the manifest (JSON).
+pub const MANIFEST_KEY: &str = "wmr.manifest";
+/// Parquet key-value metadata key of the provenance (JSON).
+pub const SWEEP_KEY: &str = "wmr.sweep";
+/// Parquet key-value metadata key of a table's state: `complete` or `interrupted`.
+pub const STATUS_KEY: &str = "wmr.status";
 
 /// The commit the binary was built from, when it was built from a git checkout.
 pub const GIT_COMMIT: Option<&str> = option_env!("WMR_GIT_COMMIT");
 
 /// Facts known before the first run.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Provenance {
     /// Sweep name.
     pub name: String,
@@ -37,14 +45,40 @@ pub struct Provenance {
     pub host: String,
     /// Worker threads.
     pub threads: usize,
-    /// Number of runs.
+    /// Number of runs (of the shard, for a shard's table).
     pub runs: usize,
     /// Start time, RFC 3339 UTC.
     pub started: String,
+    /// The shard this table is of, for a sweep split with `--shard`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<ShardInfo>,
+}
+
+/// Which part of a split sweep a shard's table holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ShardInfo {
+    /// The shard, `I/N`.
+    #[serde(flatten)]
+    pub shard: Shard,
+    /// Its first run index.
+    pub first: u64,
+    /// One past its last run index.
+    pub end: u64,
+    /// Runs of the whole sweep.
+    pub sweep_runs: u64,
+}
+
+/// How a merged table was made (see [`crate::merge`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MergeInfo {
+    /// Number of shards of the split.
+    pub shards: usize,
+    /// The shard tables merged, relative to the output folder, in index order.
+    pub parts: Vec<String>,
 }
 
 /// The complete manifest, written when the sweep ends.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
     /// Facts known at the start.
     #[serde(flatten)]
@@ -68,10 +102,17 @@ pub struct Manifest {
     pub table: String,
     /// Parameter columns of the table and the scenario paths they come from.
     pub parameter_columns: Vec<(String, String)>,
+    /// For a table merged from shards: the shards it came from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub merged: Option<MergeInfo>,
+    /// For a table merged with `--allow-missing`: the runs it lacks, as index ranges
+    /// `[first, end)`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub missing_runs: Vec<[u64; 2]>,
 }
 
 /// Rows per status.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct StatusCounts {
     /// Completed runs.
     pub ok: usize,
@@ -80,6 +121,7 @@ pub struct StatusCounts {
     /// Failed runs.
     pub failed: usize,
     /// Runs stopped by their time limit or step budget.
+    #[serde(default)]
     pub timeout: usize,
 }
 
@@ -100,6 +142,7 @@ impl Provenance {
             threads,
             runs: sweep.len(),
             started: now_rfc3339(),
+            shard: None,
         }
     }
 
@@ -121,6 +164,8 @@ impl Provenance {
             resumed: false,
             table: table.to_owned(),
             parameter_columns,
+            merged: None,
+            missing_runs: Vec::new(),
         }
     }
 }

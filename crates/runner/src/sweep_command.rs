@@ -8,9 +8,14 @@
 //! completed. An interrupted sweep (Ctrl-C, SIGTERM, `kill -9`, a lost machine)
 //! continues with `--resume`, which recomputes nothing that finished; `--retry` re-runs
 //! the rows of the given statuses.
+//!
+//! With `--shard I/N` (or inside a Slurm array job) the sweep runs one shard of a split
+//! (see [`wmr_runner::shard`]) in its own folder `OUT/shards/I-of-N/`, with everything
+//! above per shard; `wmr merge OUT` combines the shards.
 
 use std::collections::HashMap;
 use std::fs::File;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -25,9 +30,10 @@ use wmr_runner::cost::CostModel;
 use wmr_runner::execute::{ExecuteOptions, Summary, execute};
 use wmr_runner::journal::{Journal, JournalIdentity, OpenMode, Recovery, WriterOptions, schema_hash};
 use wmr_runner::lock::FolderLock;
-use wmr_runner::manifest::{Manifest, Provenance, build_id, spec_hash};
+use wmr_runner::manifest::{MANIFEST_KEY, Manifest, Provenance, SWEEP_KEY, ShardInfo, build_id, spec_hash};
 use wmr_runner::output::{JournalSink, param_columns, results_schema};
 use wmr_runner::scenario::parse_overrides;
+use wmr_runner::shard::{self, Shard, ShardPlan};
 use wmr_runner::simulation::Status;
 use wmr_runner::sweep::Sweep;
 
@@ -39,15 +45,40 @@ pub const MAX_THREADS: usize = 1024;
 /// The results table's name in an output folder.
 const TABLE: &str = "runs.parquet";
 /// Parquet metadata key of a table's state: `complete` or `interrupted`.
-pub const STATUS_KEY: &str = "wmr.status";
+pub const STATUS_KEY: &str = wmr_runner::manifest::STATUS_KEY;
+/// The CPUs Slurm gives each task (`--cpus-per-task`), the default of `--threads`.
+pub const CPUS_VAR: &str = "SLURM_CPUS_PER_TASK";
+
+/// One shard of a split sweep being run.
+struct ShardRun {
+    shard: Shard,
+    range: Range<u64>,
+    /// The output folder holding `shards/`.
+    top: PathBuf,
+}
+
+/// The worker threads: `--threads`, else `SLURM_CPUS_PER_TASK` inside Slurm, else one
+/// per core.
+fn threads(args: &SweepArgs) -> Result<usize> {
+    match args.threads {
+        Some(n) if (1..=MAX_THREADS).contains(&n) => Ok(n),
+        Some(n) => bail!("--threads {n}: expected 1 to {MAX_THREADS} worker threads (default: one per core)"),
+        None => match std::env::var(CPUS_VAR) {
+            Ok(text) => match text.trim().parse::<usize>() {
+                Ok(n) if (1..=MAX_THREADS).contains(&n) => Ok(n),
+                _ => bail!("{CPUS_VAR}={text}: expected 1 to {MAX_THREADS} CPUs per task (or pass --threads)"),
+            },
+            Err(_) => Ok(rayon::current_num_threads().min(MAX_THREADS)),
+        },
+    }
+}
 
 /// Runs `wmr sweep`.
 pub fn sweep(args: SweepArgs) -> Result<ExitCode> {
-    let threads = match args.threads {
-        None => rayon::current_num_threads().min(MAX_THREADS),
-        Some(n) if (1..=MAX_THREADS).contains(&n) => n,
-        Some(n) => bail!("--threads {n}: expected 1 to {MAX_THREADS} worker threads (default: one per core)"),
-    };
+    let explicit = args.shard.as_deref().map(Shard::parse).transpose()?;
+    let from_slurm = shard::from_environment(|name| std::env::var(name).ok())?;
+    let chosen = shard::resolve(explicit, from_slurm)?;
+    let threads = threads(&args)?;
     let retry = args
         .retry
         .iter()
@@ -56,9 +87,33 @@ pub fn sweep(args: SweepArgs) -> Result<ExitCode> {
         .ok_or_else(|| anyhow::anyhow!("--retry: expected statuses among failed, diverged, timeout"))?;
     let overrides = parse_overrides(&args.set).map_err(|e| anyhow::anyhow!("{e}"))?;
     let sweep = Sweep::load(&args.spec, args.max_runs)?.with_overrides(overrides)?;
-    let dir = args.out.clone().unwrap_or_else(|| Path::new("results").join(&sweep.name));
+    let top = args.out.clone().unwrap_or_else(|| Path::new("results").join(&sweep.name));
+    let (dir, run) = match chosen {
+        None => (top.clone(), None),
+        Some(shard) => {
+            let plan = ShardPlan::new(&sweep, shard.count)?;
+            let range = plan.range(shard);
+            if top.exists() && !top.is_dir() {
+                bail!("--out {}: not a folder", top.display());
+            }
+            match ShardPlan::read(&top)? {
+                Some(stored) if !args.force => {
+                    let differences = plan.differences(&stored);
+                    if !differences.is_empty() {
+                        bail!(
+                            "{}: {}; use another --out, or pass --force to split this folder anew",
+                            ShardPlan::path_in(&top).display(),
+                            differences.join("; ")
+                        );
+                    }
+                }
+                _ => plan.write(&top)?,
+            }
+            (shard.dir_in(&top), Some(ShardRun { shard, range, top }))
+        }
+    };
     let created = create_folder(&dir)?;
-    let result = in_folder(&args, &sweep, &dir, threads, &retry);
+    let result = in_folder(&args, &sweep, &dir, threads, &retry, run.as_ref());
     if result.is_err()
         && let Some(top) = created
     {
@@ -115,16 +170,42 @@ pub fn table_status(path: &Path) -> Result<String> {
     Ok(status.unwrap_or_else(|| "complete".into()))
 }
 
-/// The command that continues this sweep.
-fn resume_command(args: &SweepArgs, dir: &Path) -> String {
-    let mut cmd = format!("wmr sweep {} --out {} --resume", args.spec.display(), dir.display());
+/// The manifest embedded in a table (`null` when it has none).
+fn table_manifest(path: &Path) -> Result<Value> {
+    let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let reader = SerializedFileReader::new(file).with_context(|| format!("cannot read {}", path.display()))?;
+    let text = reader
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .and_then(|kv| kv.iter().find(|k| k.key == MANIFEST_KEY).and_then(|k| k.value.clone()));
+    Ok(text.and_then(|t| serde_json::from_str(&t).ok()).unwrap_or(Value::Null))
+}
+
+/// The command that continues this sweep (of the output folder `top`).
+fn resume_command(args: &SweepArgs, top: &Path, shard: Option<Shard>) -> String {
+    let mut cmd = format!("wmr sweep {} --out {}", args.spec.display(), top.display());
+    if let Some(shard) = shard {
+        cmd += &format!(" --shard {shard}");
+    }
+    cmd += " --resume";
     for s in &args.set {
         cmd += &format!(" --set {s}");
     }
     cmd
 }
 
-fn in_folder(args: &SweepArgs, sweep: &Sweep, dir: &Path, threads: usize, retry: &[Status]) -> Result<ExitCode> {
+fn in_folder(
+    args: &SweepArgs,
+    sweep: &Sweep,
+    dir: &Path,
+    threads: usize,
+    retry: &[Status],
+    shard: Option<&ShardRun>,
+) -> Result<ExitCode> {
+    let top = shard.map_or(dir, |s| s.top.as_path());
+    let range = shard.map_or(0..sweep.len() as u64, |s| s.range.clone());
+    let runs = (range.end - range.start) as usize;
     let _lock = FolderLock::acquire(dir)?;
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
@@ -139,6 +220,16 @@ fn in_folder(args: &SweepArgs, sweep: &Sweep, dir: &Path, threads: usize, retry:
     let complete_table = table.exists() && table_status(&table)? == "complete";
     let resuming = args.resume || !retry.is_empty();
     if args.resume && retry.is_empty() && !journal_exists && complete_table {
+        let manifest = table_manifest(&table)?;
+        let overrides: Vec<String> = sweep.overrides.iter().map(|(p, v)| format!("{}={v}", p.path())).collect();
+        if manifest["spec_hash"].as_str() != Some(spec_hash(&sweep.text).as_str())
+            || manifest["overrides"] != json!(overrides)
+        {
+            bail!(
+                "{} is complete but holds the results of another sweep file or --set values; pass --force without --resume to replace it",
+                table.display()
+            );
+        }
         if !args.quiet {
             eprintln!("wmr: {} is complete; nothing to resume", table.display());
         }
@@ -153,7 +244,7 @@ fn in_folder(args: &SweepArgs, sweep: &Sweep, dir: &Path, threads: usize, retry:
         bail!(
             "{} holds an interrupted sweep; continue it with `{}`, or pass --force to start over",
             dir.display(),
-            resume_command(args, dir)
+            resume_command(args, top, shard.map(|s| s.shard))
         );
     } else if complete_table && !args.force {
         bail!(
@@ -165,10 +256,17 @@ fn in_folder(args: &SweepArgs, sweep: &Sweep, dir: &Path, threads: usize, retry:
     };
 
     let columns = param_columns(&sweep.varied());
-    let provenance = Provenance::new(sweep, threads);
+    let mut provenance = Provenance::new(sweep, threads);
     let schema = Arc::new(results_schema(&columns, HashMap::new()));
     let mut extra = Map::new();
     extra.insert("set".into(), json!(provenance.overrides));
+    if let Some(s) = shard {
+        extra.insert("shard".into(), json!(s.shard.to_string()));
+        extra.insert("shard_runs".into(), json!([s.range.start, s.range.end]));
+        provenance.runs = runs;
+        provenance.shard =
+            Some(ShardInfo { shard: s.shard, first: s.range.start, end: s.range.end, sweep_runs: sweep.len() as u64 });
+    }
     let identity = JournalIdentity {
         spec_hash: spec_hash(&sweep.text),
         build: build_id(),
@@ -199,12 +297,12 @@ fn in_folder(args: &SweepArgs, sweep: &Sweep, dir: &Path, threads: usize, retry:
     let retry_names: Vec<&str> = retry.iter().map(|s| s.as_str()).collect();
     let todo = |i: usize| {
         let i = i as u64;
-        !recovery.is_done(i) || recovery.status(i).is_some_and(|s| retry_names.contains(&s))
+        range.contains(&i) && (!recovery.is_done(i) || recovery.status(i).is_some_and(|s| retry_names.contains(&s)))
     };
-    let todo_count = (0..sweep.len()).filter(|&i| todo(i)).count();
+    let todo_count = (range.start as usize..range.end as usize).filter(|&i| todo(i)).count();
 
     let model = CostModel::calibrate();
-    let work = model.sweep_seconds(sweep) * todo_count as f64 / sweep.len().max(1) as f64;
+    let work = range_seconds(&model, sweep, &range) * todo_count as f64 / runs.max(1) as f64;
     let wall = work / threads as f64;
     if wall > args.max_hours * 3600.0 {
         bail!(
@@ -214,10 +312,13 @@ fn in_folder(args: &SweepArgs, sweep: &Sweep, dir: &Path, threads: usize, retry:
         );
     }
     if !args.quiet {
-        let done = sweep.len() - todo_count;
+        let done = runs - todo_count;
         let resumed = if done > 0 { format!(", {done} already done") } else { String::new() };
+        let part = shard.map_or(String::new(), |s| {
+            format!(" shard {} (runs {}-{} of {})", s.shard, s.range.start, s.range.end - 1, sweep.len())
+        });
         eprintln!(
-            "wmr: sweep `{}`: {todo_count} runs{resumed} on {threads} threads -> {} (estimated {})",
+            "wmr: sweep `{}`{part}: {todo_count} runs{resumed} on {threads} threads -> {} (estimated {})",
             sweep.name,
             table.display(),
             human(wall)
@@ -238,8 +339,9 @@ fn in_folder(args: &SweepArgs, sweep: &Sweep, dir: &Path, threads: usize, retry:
     sink.flush()?;
 
     let after = journal.recover()?;
-    let complete = after.done_count() == sweep.len() as u64;
-    let whole = whole_table(&after, &summary, !complete);
+    let done = (range.start..range.end).filter(|&i| after.is_done(i)).count() as u64;
+    let complete = done == runs as u64;
+    let whole = whole_table(&after, &summary, !complete, runs);
     let mut manifest =
         provenance.finish(&whole, TABLE, columns.iter().map(|c| (c.name.clone(), c.param.path())).collect());
     manifest.resumed = journal.resumed();
@@ -278,11 +380,9 @@ fn in_folder(args: &SweepArgs, sweep: &Sweep, dir: &Path, threads: usize, retry:
             String::new()
         };
         eprintln!(
-            "wmr: interrupted after {} of {} runs, all durable in {}; {kept}\nwmr: continue with: {}",
-            after.done_count(),
-            sweep.len(),
+            "wmr: interrupted after {done} of {runs} runs, all durable in {}; {kept}\nwmr: continue with: {}",
             journal_dir.display(),
-            resume_command(args, dir)
+            resume_command(args, top, shard.map(|s| s.shard))
         );
         return Ok(ExitCode::from(130));
     }
@@ -290,27 +390,34 @@ fn in_folder(args: &SweepArgs, sweep: &Sweep, dir: &Path, threads: usize, retry:
     Ok(if failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
-/// The counts of the whole table (runs of earlier executions included).
-fn whole_table(recovery: &Recovery, summary: &Summary, interrupted: bool) -> Summary {
+/// Estimated single-thread seconds of the runs `range` of `sweep`, from at most 10,000
+/// evenly spaced ones.
+fn range_seconds(model: &CostModel, sweep: &Sweep, range: &Range<u64>) -> f64 {
+    let total = (range.end - range.start) as usize;
+    let sampled = total.min(10_000);
+    let seconds: f64 = (0..sampled)
+        .map(|k| range.start as usize + k * total / sampled)
+        .filter_map(|i| sweep.scenario(i).ok())
+        .map(|s| model.run_seconds(&s))
+        .sum();
+    seconds * total as f64 / sampled.max(1) as f64
+}
+
+/// The counts of the whole table (runs of earlier executions included) of `runs` runs.
+fn whole_table(recovery: &Recovery, summary: &Summary, interrupted: bool, runs: usize) -> Summary {
     let mut counts = [0usize; 4];
     for status in Status::ALL {
         counts[status.position()] = recovery.count(status.as_str()) as usize;
     }
-    Summary {
-        total: recovery.runs() as usize,
-        written: recovery.done_count() as usize,
-        counts,
-        interrupted,
-        ..*summary
-    }
+    Summary { total: runs, written: recovery.done_count() as usize, counts, interrupted, ..*summary }
 }
 
 /// Writes `runs.parquet` from the journal and `manifest.json` beside it.
 fn write_table(journal: &Journal, table: &Path, schema: &arrow_schema::SchemaRef, manifest: &Manifest) -> Result<()> {
     let text = serde_json::to_string(manifest)?;
     let metadata = vec![
-        ("wmr.manifest".to_owned(), text),
-        ("wmr.sweep".to_owned(), serde_json::to_string(&manifest.provenance)?),
+        (MANIFEST_KEY.to_owned(), text),
+        (SWEEP_KEY.to_owned(), serde_json::to_string(&manifest.provenance)?),
         (STATUS_KEY.to_owned(), manifest.status.clone()),
     ];
     journal.finalize(table, schema.clone(), metadata)?;
