@@ -494,6 +494,15 @@ fn a_killed_or_stopped_shard_resumes_and_merges_exactly() {
     // SIGKILL once parts are durable: no table, only the journal.
     let mut child = wmr().args(sweep_args(&spec, &out, &["--shard", "2/3"])).stderr(Stdio::null()).spawn().unwrap();
     wait_for(&mut child, "journal parts", || parts(&shard) >= 2);
+    // While it runs: reported as running, not to be rerun, and never merged.
+    let o = merge(&out, &["--check"]);
+    assert_eq!(o.status.code(), Some(1));
+    let report = stdout(&o);
+    assert!(report.contains(&format!("running      pid {} on ", child.id())), "{report}");
+    assert!(report.contains("running shards: 2/3 (wait for them)") && !report.contains("rerun shards"), "{report}");
+    let o = merge(&out, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("wait for the running shard(s) 2/3, or pass --allow-missing"), "{}", stderr(&o));
     child.kill().unwrap();
     child.wait().unwrap();
     let o = merge(&out, &["--check"]);
@@ -520,6 +529,14 @@ fn a_killed_or_stopped_shard_resumes_and_merges_exactly() {
     let o = merge(&out, &["--check"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stdout(&o).contains(" rows in its table, "), "{}", stdout(&o));
+    // A table of what is there: the interrupted shard's finished rows included.
+    assert_ok(&merge(&out, &["--allow-missing"]));
+    let partial = indices(&shard.join("runs.parquet")).len();
+    let (_, kv, _) = read(&out.join("runs.parquet"));
+    assert_eq!(kv["wmr.status"], "interrupted");
+    let plan = manifest(&out.join("shards/plan.json"));
+    let second = plan["ranges"][1][1].as_u64().unwrap() - plan["ranges"][1][0].as_u64().unwrap();
+    assert_eq!(indices(&out.join("runs.parquet")).len(), 240 - second as usize + partial);
 
     assert_ok(&sweep(&spec, &out, &["--shard", "2/3", "--resume"]));
     assert_ok(&merge(&out, &[]));

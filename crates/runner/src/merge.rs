@@ -288,9 +288,12 @@ fn journal_rows(dir: &Path, range: &Range<u64>) -> u64 {
 
 /// Reads the shards of the output folder `out` and what they hold; changes nothing.
 /// Fails (one line) when `out` holds no split sweep or a table cannot be read; every
-/// other finding is in the [`Inspection`]. The locks of the shards that are not running
-/// are held until the inspection is dropped.
-pub fn inspect(out: &Path) -> Result<Inspection> {
+/// other finding is in the [`Inspection`]. A shard whose lock another process holds is
+/// running. With `hold_locks` (to merge) the locks of the other shards are held until
+/// the inspection is dropped, so that none of them starts meanwhile; without (to
+/// report) each is taken and released at once, so that a task starting its shard is
+/// not turned away.
+pub fn inspect(out: &Path, hold_locks: bool) -> Result<Inspection> {
     if !out.is_dir() {
         bail!("{}: no such folder; expected the --out folder of a sweep split with --shard", out.display());
     }
@@ -336,7 +339,7 @@ pub fn inspect(out: &Path) -> Result<Inspection> {
         }
         let running = match FolderLock::acquire(&dir) {
             Ok(lock) => {
-                state.lock = Some(lock);
+                state.lock = hold_locks.then_some(lock);
                 None
             }
             Err(LockError::Held { holder, .. }) => Some(holder),

@@ -13,7 +13,7 @@ use crate::cli::MergeArgs;
 
 /// Runs `wmr merge`.
 pub fn merge(args: MergeArgs) -> Result<ExitCode> {
-    let inspection = merge::inspect(&args.dir)?;
+    let inspection = merge::inspect(&args.dir, !args.check)?;
     let report = report(&inspection);
     if args.check {
         print!("{report}");
