@@ -155,6 +155,15 @@ wait_for_end() { # JOB: until no task of the array is queued or running
     fail "array $1 still queued or running after 5 min"
 }
 
+resubmit() { # OUT SBATCH_ARGUMENT...: scripts/slurm/resubmit.sh, then wait for its array
+    local output job
+    output=$(scripts/slurm/resubmit.sh "$@") || fail "resubmit.sh failed: $output"
+    grep "^resubmit: sbatch" <<<"$output"
+    job=$(sed -n 's/^Submitted batch job \([0-9]*\).*/\1/p' <<<"$output")
+    [[ -n $job ]] || fail "resubmit.sh submitted nothing: $output"
+    wait_for_end "$job"
+}
+
 reference() { # OUT [--set ...]: the single-process run
     local out=$1
     shift
@@ -207,7 +216,7 @@ tail -n 1 "$scratch/refused.txt"
 grep -q "rerun shard(s) 2/4" "$scratch/refused.txt" || fail "the refusal does not name shard 2/4"
 
 say "scripts/slurm/resubmit.sh: only shard 2"
-scripts/slurm/resubmit.sh "$cancel" --wait "${submit[@]}"
+resubmit "$cancel" "${submit[@]}"
 "$WMR" merge "$cancel" --check >/dev/null || fail "shard 2/4 is still not complete after the resubmission"
 "$WMR" merge "$cancel"
 say "single-process reference run of the slower variant"
@@ -228,7 +237,7 @@ scancel --batch --signal=USR1 "${job}_0"
 wait_for_end "$job"
 grep -h "time limit near" "$scratch/logs/limit-${job}_0.out" || fail "task 0 did not see the time-limit warning"
 grep -h "wmr exited with 130" "$scratch/logs/limit-${job}_0.out" || fail "wmr did not stop as interrupted"
-scripts/slurm/resubmit.sh "$limit" --wait "${warned[@]}" | grep "^resubmit:"
+resubmit "$limit" "${warned[@]}"
 "$WMR" merge "$limit"
 "$python" scripts/check_shards.py "$limit" --reference "$scratch/single-slow/runs.parquet"
 

@@ -13,7 +13,7 @@
 # It asks `wmr merge OUT --check` which shards to rerun (the line `rerun shards: I J of
 # N`) and submits `sbatch --array=I,J` with WMR_SHARDS=N and WMR_SHARD_BASE=1 in the
 # environment, so that array index I runs shard I/N; an --array among the arguments is
-# dropped. Shards still running (their folder is locked) are left alone. Every task
+# dropped, an --export=LIST becomes --export=LIST,WMR_SHARDS=N,WMR_SHARD_BASE=1. Shards still running (their folder is locked) are left alone. Every task
 # resumes its shard (--resume): nothing that finished is computed again.
 # Environment: WMR, the wmr binary (default: wmr on PATH, else target/release/wmr).
 # Exit status: 0 when submitted or nothing is left to do, 2 on bad input, else sbatch's.
@@ -56,19 +56,33 @@ count=${shards##* of }
 shards=${shards% of *}
 array=${shards// /,}
 
+# Drop the first submission's --array; fold its --export into ours.
 args=()
-skip=0
+export_list=ALL
+skip=
+script=
 for a in "$@"; do
-    if ((skip)); then
-        skip=0
+    # From the job script on, the arguments are the script's.
+    if [[ -n $script ]]; then
+        args+=("$a")
         continue
     fi
+    case $skip in
+        array) skip= ; continue ;;
+        export) export_list=$a; skip= ; continue ;;
+    esac
     case $a in
         --array=* | -a?*) ;;
-        --array | -a) skip=1 ;;
-        *) args+=("$a") ;;
+        --array | -a) skip=array ;;
+        --export=*) export_list=${a#--export=} ;;
+        --export) skip=export ;;
+        *)
+            args+=("$a")
+            [[ $a != -* && -f $a ]] && script=$a
+            ;;
     esac
 done
+export_list="$export_list,WMR_SHARDS=$count,WMR_SHARD_BASE=1"
 
-echo "resubmit: sbatch --array=$array (shards $shards of $count) ${args[*]}"
-sbatch --array="$array" --export="ALL,WMR_SHARDS=$count,WMR_SHARD_BASE=1" "${args[@]}"
+echo "resubmit: sbatch --array=$array --export=$export_list (shards $shards of $count) ${args[*]}"
+sbatch --array="$array" --export="$export_list" "${args[@]}"
