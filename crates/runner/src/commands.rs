@@ -25,6 +25,10 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Sweep(args) => crate::sweep_command::sweep(args),
         Command::Plan(args) => plan(args),
         Command::Params => params(),
+        Command::Best(args) => crate::analysis::best(args),
+        Command::Check(args) => crate::analysis::check(args),
+        Command::Compare(args) => crate::analysis::compare(args),
+        Command::Report(args) => crate::analysis::report(args),
         Command::Merge(args) => crate::merge_command::merge(args),
     }
 }
@@ -60,7 +64,8 @@ fn number(v: Option<f64>) -> Value {
 }
 
 fn run(args: RunArgs) -> Result<ExitCode> {
-    let scenario = scenario_from(&args)?;
+    let scenario =
+        if args.from.is_some() { crate::analysis::scenario_from_results(&args)? } else { scenario_from(&args)? };
     if let Some(path) = &args.trace {
         if path.is_dir() {
             bail!("--trace {}: is a folder; give the name of the file to write", path.display());
@@ -213,10 +218,10 @@ fn params() -> Result<ExitCode> {
 
 /// Every parameter with its default, unit and meaning, as `wmr params` prints it.
 pub fn describe_params() -> String {
-    let mut out = format!("{:<25} {:<15} {:<11} meaning\n", "path", "default", "unit");
+    let mut out = format!("{:<25} {:<15} {:<21} meaning\n", "path", "default", "unit");
     for p in parameters() {
         let default = p.default_value().to_string();
-        out += &format!("{:<25} {default:<15} {:<11} {}\n", p.path, p.unit, p.doc);
+        out += &format!("{:<25} {default:<15} {:<21} {}\n", p.path, p.unit, p.doc);
     }
     out
 }
