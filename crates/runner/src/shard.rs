@@ -10,8 +10,8 @@
 //! weights comes closest to `k/N` of the total. The reference model is a constant, so
 //! the split depends only on the sweep and `N`, never on the machine that computes it:
 //! every task of an array computes the same ranges. Each shard gets at least one run,
-//! so `N` may not exceed `R`; a shard's cost differs from `1/N` of the total by at most
-//! the weight of one run.
+//! so `N` may not exceed `R`. Unless single runs outweigh a shard's share, a shard's
+//! cost differs from `1/N` of the total by at most the weight of one run.
 //!
 //! `wmr sweep SPEC --out DIR --shard I/N` runs shard `I/N` into `DIR/shards/I-of-N/`
 //! (a folder with its own lock, journal, `runs.parquet` and `manifest.json`) and records
