@@ -9,6 +9,7 @@
 mod analysis;
 mod cli;
 mod commands;
+mod merge_command;
 mod progress;
 mod sweep_command;
 
