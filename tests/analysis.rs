@@ -67,6 +67,8 @@ fn write_table(dir: &Path, spec: &str, rows: &[Made], runs: usize, status: Optio
                 run_id: format!("{:016x}", 0xabc0 + i),
                 block: "main".into(),
                 replicate: 0,
+                design_role: None,
+                design_sample: None,
                 preset: r.preset.into(),
                 trajectory: r.trajectory.into(),
                 params: vec![wmr_runner::output::Cell::Float(Some(r.alpha))],

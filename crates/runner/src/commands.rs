@@ -13,6 +13,7 @@ use wmr_runner::params::{ParamValue, parameters};
 use wmr_runner::scenario::{Scenario, parse_overrides};
 use wmr_runner::simulation::{Status, Trace, Workspace, simulate_with_probe};
 use wmr_runner::sweep::design::Distribution;
+use wmr_runner::sweep::sensitivity::Method;
 use wmr_runner::sweep::{BlockKind, Sweep};
 
 use crate::cli::{Cli, Command, PlanArgs, RunArgs};
@@ -170,6 +171,9 @@ pub fn describe_plan(sweep: &Sweep, show: usize) -> Result<String> {
         if let BlockKind::Random(r) = &block.kind {
             factors.push(format!("{} samples × {} replicate(s)", r.samples, r.replicates));
         }
+        if let BlockKind::Sensitivity(s) = &block.kind {
+            factors.push(format!("{} {} design rows", s.design.len(), s.design.method));
+        }
         writeln!(
             out,
             "\nblock `{}` (line {}): {} runs from index {}{}",
@@ -190,7 +194,30 @@ pub fn describe_plan(sweep: &Sweep, show: usize) -> Result<String> {
         }
         if let BlockKind::Random(r) = &block.kind {
             writeln!(out, "  design {}, seed {}", r.design, r.seed)?;
-            for a in &r.axes {
+        }
+        if let BlockKind::Sensitivity(s) = &block.kind {
+            let d = &s.design;
+            match d.method {
+                Method::Saltelli => writeln!(
+                    out,
+                    "  sensitivity saltelli, N = {}, {} rows per sample{}, seed {}",
+                    d.samples,
+                    d.rows_per_sample(),
+                    if d.second_order { " (with S2)" } else { "" },
+                    d.seed
+                )?,
+                Method::Morris => writeln!(
+                    out,
+                    "  sensitivity morris, {} trajectories, {} levels, Δ = {}, seed {}",
+                    d.samples,
+                    d.levels,
+                    d.delta(),
+                    d.seed
+                )?,
+            }
+        }
+        {
+            for a in block.kind.sampled_axes() {
                 let shown = match &a.distribution {
                     Distribution::Uniform { low, high } => format!("uniform [{low}, {high}]"),
                     Distribution::LogUniform { low, high } => format!("log-uniform [{low}, {high}]"),

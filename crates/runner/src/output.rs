@@ -133,6 +133,10 @@ pub struct ResultRow {
     pub block: String,
     /// Replicate of a random design.
     pub replicate: u32,
+    /// Role of the row in a sensitivity design (`A`, `B`, `AB3`, `BA3`, `step2`).
+    pub design_role: Option<String>,
+    /// Base sample (Saltelli) or trajectory (Morris) of a sensitivity design's row.
+    pub design_sample: Option<u32>,
     /// Preset name.
     pub preset: String,
     /// Trajectory name.
@@ -172,6 +176,8 @@ pub fn results_schema(columns: &[ParamColumn], metadata: HashMap<String, String>
     fields.push(Field::new("message", DataType::Utf8, true));
     fields.push(Field::new("end_time", DataType::Float64, false));
     fields.push(Field::new("wall_time", DataType::Float64, false));
+    fields.push(Field::new("design_role", dictionary(), true));
+    fields.push(Field::new("design_sample", DataType::UInt32, true));
     Schema::new_with_metadata(fields, metadata)
 }
 
@@ -305,6 +311,8 @@ pub fn rows_to_batch(
     arrays.push(Arc::new(rows.iter().map(|r| r.record.message.as_deref()).collect::<StringArray>()));
     arrays.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.record.end_time))));
     arrays.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.record.wall_time))));
+    arrays.push(Arc::new(rows.iter().map(|r| r.design_role.as_deref()).collect::<DictionaryArray<Int32Type>>()));
+    arrays.push(Arc::new(rows.iter().map(|r| r.design_sample).collect::<UInt32Array>()));
     RecordBatch::try_new(schema.clone(), arrays)
 }
 

@@ -13,7 +13,8 @@ use rayon::prelude::*;
 use toml::Spanned;
 
 use super::design::{DesignKind, Distribution, as_written, linspace, logspace, stepped_range, unit_points};
-use super::spec::{BlockSpec, Entries, RandomSpec, SpecFile};
+use super::sensitivity::{Design, MAX_SALTELLI_FACTORS, Method, Role};
+use super::spec::{BlockSpec, Entries, RandomSpec, SensitivitySpec, SpecFile};
 use wmr_model::Named;
 
 use crate::params::{Kind, ParamRef, ParamValue};
@@ -138,6 +139,15 @@ pub struct RandomBlock {
     points: Vec<Vec<f64>>,
 }
 
+/// A sensitivity design: its factors and its unit-cube rows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensitivityBlock {
+    /// The design (method, sizes, rows and roles).
+    pub design: Design,
+    /// The factors, in the file's order (factor `k` of a role `ABk` is `axes[k − 1]`).
+    pub axes: Vec<RandomAxis>,
+}
+
 /// How a block's runs are generated.
 #[derive(Debug, Clone, PartialEq)]
 pub enum BlockKind {
@@ -145,6 +155,19 @@ pub enum BlockKind {
     Grid,
     /// A random design, crossed with the grid axes when there are any.
     Random(RandomBlock),
+    /// A sensitivity design, crossed with the grid axes when there are any.
+    Sensitivity(SensitivityBlock),
+}
+
+impl BlockKind {
+    /// The sampled axes of a random or sensitivity design (none for a grid).
+    pub fn sampled_axes(&self) -> &[RandomAxis] {
+        match self {
+            BlockKind::Grid => &[],
+            BlockKind::Random(r) => &r.axes,
+            BlockKind::Sensitivity(s) => &s.axes,
+        }
+    }
 }
 
 /// One block of a sweep.
@@ -175,6 +198,8 @@ pub struct Point {
     pub block: usize,
     /// Replicate of a random design (0 otherwise).
     pub replicate: u32,
+    /// The role and base sample (or trajectory) of a row of a sensitivity design.
+    pub design: Option<(Role, u32)>,
     /// Grid and random overrides, applied on top of the block's fixed values.
     pub overrides: Vec<(ParamRef, ParamValue)>,
 }
@@ -456,7 +481,8 @@ fn overlap(a: &str, b: &str) -> bool {
 /// `set`), where one would silently override the other.
 fn check_distinct(ctx: &Ctx, p: &Parts) -> Result<(), SpecError> {
     let mut seen: Vec<(String, usize, &str)> = Vec::new();
-    let random = p.random.map(|r| flatten(&r.axes, &DISTRIBUTIONS)).unwrap_or_default();
+    let mut random = p.random.map(|r| flatten(&r.axes, &DISTRIBUTIONS)).unwrap_or_default();
+    random.extend(p.sensitivity.map(|r| flatten(&r.axes, &DISTRIBUTIONS)).unwrap_or_default());
     let entries = flatten(p.set, &[])
         .into_iter()
         .map(|e| (e, "set"))
@@ -484,6 +510,123 @@ struct Parts<'a> {
     grid: &'a Entries,
     zip: &'a [Entries],
     random: Option<&'a RandomSpec>,
+    sensitivity: Option<&'a SensitivitySpec>,
+}
+
+/// The method, the size parameter (N or r) and the number of runs of a sensitivity
+/// design, checked without generating it.
+fn sensitivity_size(ctx: &Ctx, s: &SensitivitySpec) -> Result<(Method, usize, usize), SpecError> {
+    let at = |v: &Spanned<i64>| Some(v.span().start);
+    let method = Method::from_name(s.method.get_ref()).ok_or_else(|| {
+        ctx.err(
+            Some(s.method.span().start),
+            None,
+            Some(format!("{:?}", s.method.get_ref())),
+            format!("sensitivity `method` is one of: {}", Method::names().join(", ")),
+        )
+    })?;
+    let axes = flatten(&s.axes, &DISTRIBUTIONS).len();
+    if axes == 0 {
+        return Err(ctx.err(
+            Some(s.method.span().start),
+            None,
+            None,
+            "a sensitivity design needs at least one axis in its `axes` table",
+        ));
+    }
+    let misplaced = |key: &str, offset: usize, method: &str, takes: &str| {
+        ctx.err(Some(offset), None, None, format!("`{key}` does not apply to method `{method}`, which takes {takes}"))
+    };
+    let size = match method {
+        Method::Saltelli => {
+            if let Some(t) = s.trajectories.as_ref().or(s.levels.as_ref()) {
+                let key = if s.trajectories.is_some() { "trajectories" } else { "levels" };
+                return Err(misplaced(key, t.span().start, "saltelli", "samples, second_order, seed"));
+            }
+            let n = s.samples.as_ref().ok_or_else(|| {
+                ctx.err(Some(s.method.span().start), None, None, "method `saltelli` needs `samples`, a power of two")
+            })?;
+            let v = *n.get_ref();
+            if v < 1 || (v as u64) & (v as u64 - 1) != 0 || v > 1 << 16 {
+                return Err(ctx.err(
+                    at(n),
+                    None,
+                    Some(v.to_string()),
+                    "`samples` of a saltelli design is a power of two from 1 to 65536",
+                ));
+            }
+            if axes > MAX_SALTELLI_FACTORS {
+                return Err(ctx.err(
+                    Some(s.method.span().start),
+                    None,
+                    None,
+                    format!("a saltelli design takes at most {MAX_SALTELLI_FACTORS} axes, got {axes}"),
+                ));
+            }
+            let second = s.second_order.as_ref().is_some_and(|b| *b.get_ref());
+            let per = if second { 2 * axes + 2 } else { axes + 2 };
+            (v as usize, per)
+        }
+        Method::Morris => {
+            if let Some(n) = &s.samples {
+                return Err(misplaced("samples", n.span().start, "morris", "trajectories, levels, seed"));
+            }
+            if let Some(b) = &s.second_order {
+                return Err(misplaced("second_order", b.span().start, "morris", "trajectories, levels, seed"));
+            }
+            let t = s.trajectories.as_ref().ok_or_else(|| {
+                ctx.err(Some(s.method.span().start), None, None, "method `morris` needs `trajectories`, at least 1")
+            })?;
+            let v = *t.get_ref();
+            if !(1..=1_000_000).contains(&v) {
+                return Err(ctx.err(at(t), None, Some(v.to_string()), "`trajectories` is from 1 to 1000000"));
+            }
+            if let Some(l) = &s.levels {
+                let p = *l.get_ref();
+                if !(2..=1000).contains(&p) || p % 2 != 0 {
+                    return Err(ctx.err(
+                        at(l),
+                        None,
+                        Some(p.to_string()),
+                        "`levels` of a morris design is an even number from 2 to 1000",
+                    ));
+                }
+            }
+            (v as usize, axes + 1)
+        }
+    };
+    Ok((method, size.0, size.0.saturating_mul(size.1)))
+}
+
+/// Resolves and generates a sensitivity design.
+fn sensitivity_block(ctx: &Ctx, s: &SensitivitySpec) -> Result<SensitivityBlock, SpecError> {
+    let (method, size, _) = sensitivity_size(ctx, s)?;
+    let seed = s.seed.as_ref().map_or(Ok(0), |v| nonnegative(ctx, "seed", v))?;
+    let mut axes = Vec::new();
+    for (path, v, offset) in flatten(&s.axes, &DISTRIBUTIONS) {
+        let param = resolve_path(ctx, &path, offset)?;
+        let axis = random_axis(ctx, param, &v, offset)?;
+        if !matches!(axis.distribution, Distribution::Uniform { .. } | Distribution::LogUniform { .. }) {
+            return Err(ctx.err(
+                Some(offset),
+                Some(&path),
+                Some(show(&v)),
+                "a sensitivity axis is `uniform` or `log-uniform` (a continuous factor)",
+            ));
+        }
+        axes.push(axis);
+    }
+    let design = match method {
+        Method::Saltelli => {
+            Design::saltelli(size, axes.len(), s.second_order.as_ref().is_some_and(|b| *b.get_ref()), seed)
+        }
+        Method::Morris => {
+            let levels = s.levels.as_ref().map_or(4, |l| *l.get_ref() as usize);
+            Design::morris(size, axes.len(), levels, seed)
+        }
+    }
+    .map_err(|e| ctx.err(Some(s.method.span().start), None, None, e.to_string()))?;
+    Ok(SensitivityBlock { design, axes })
 }
 
 impl Sweep {
@@ -533,13 +676,17 @@ impl Sweep {
         let mut base_scenario = Scenario::default();
         apply_fixed(&mut base_scenario, &base);
 
-        let top_level = !file.set.is_empty() || !file.grid.is_empty() || !file.zip.is_empty() || file.random.is_some();
+        let top_level = !file.set.is_empty()
+            || !file.grid.is_empty()
+            || !file.zip.is_empty()
+            || file.random.is_some()
+            || file.sensitivity.is_some();
         if top_level && !file.blocks.is_empty() {
             return Err(ctx.err(
                 None,
                 None,
                 None,
-                "use either top-level `set`/`grid`/`zip`/`random` (one block) or `[[block]]` tables, not both",
+                "use either top-level `set`/`grid`/`zip`/`random`/`sensitivity` (one block) or `[[block]]` tables, not both",
             ));
         }
         let parts: Vec<Parts> = if file.blocks.is_empty() {
@@ -550,6 +697,7 @@ impl Sweep {
                 grid: &file.grid,
                 zip: &file.zip,
                 random: file.random.as_ref(),
+                sensitivity: file.sensitivity.as_ref(),
             }]
         } else {
             file.blocks
@@ -563,6 +711,7 @@ impl Sweep {
                         grid: &spec.grid,
                         zip: &spec.zip,
                         random: spec.random.as_ref(),
+                        sensitivity: spec.sensitivity.as_ref(),
                     }
                 })
                 .collect()
@@ -614,6 +763,17 @@ impl Sweep {
                 }
                 runs = runs.saturating_mul(usize::try_from(samples.saturating_mul(replicates)).unwrap_or(usize::MAX));
             }
+            if let Some(s) = p.sensitivity {
+                if p.random.is_some() {
+                    return Err(ctx.err(
+                        Some(s.method.span().start),
+                        None,
+                        None,
+                        "a block has either a `random` or a `sensitivity` design, not both",
+                    ));
+                }
+                runs = runs.saturating_mul(sensitivity_size(&ctx, s)?.2);
+            }
             sizes.push(runs);
             total = total.saturating_add(runs);
         }
@@ -660,6 +820,10 @@ impl Sweep {
             let kind = match p.random {
                 None => BlockKind::Grid,
                 Some(r) => BlockKind::Random(Self::random_block(&ctx, r, max_runs)?),
+            };
+            let kind = match p.sensitivity {
+                None => kind,
+                Some(s) => BlockKind::Sensitivity(sensitivity_block(&ctx, s)?),
             };
             blocks.push(Block { name, line: ctx.line(p.offset), set, axes, kind, runs, scenario });
         }
@@ -730,10 +894,7 @@ impl Sweep {
         };
         for block in &self.blocks {
             let axes = block.axes.iter().flat_map(|a| a.columns.iter().map(|c| (c.path, c.line)));
-            let random = match &block.kind {
-                BlockKind::Random(r) => r.axes.iter().map(|a| (a.path, a.line)).collect(),
-                BlockKind::Grid => Vec::new(),
-            };
+            let random = block.kind.sampled_axes().iter().map(|a| (a.path, a.line));
             for (axis, line) in axes.chain(random) {
                 if let Some((p, _)) = overrides.iter().find(|(p, _)| p.overlaps(&axis)) {
                     return Err(err(
@@ -777,6 +938,8 @@ impl Sweep {
         let mut j = index - self.starts[b];
         let mut overrides = Vec::new();
         let mut replicate = 0;
+        let mut design = None;
+        let mut sensitivity = None;
         let random = match &block.kind {
             BlockKind::Random(r) => {
                 let sample = j % r.samples;
@@ -784,6 +947,14 @@ impl Sweep {
                 replicate = j % r.replicates;
                 j /= r.replicates;
                 Some((r, sample))
+            }
+            BlockKind::Sensitivity(s) => {
+                let row = j % s.design.len();
+                j /= s.design.len();
+                let (role, sample) = s.design.role(row);
+                design = Some((role, sample as u32));
+                sensitivity = Some((s, row));
+                None
             }
             BlockKind::Grid => None,
         };
@@ -804,7 +975,12 @@ impl Sweep {
                 overrides.push((axis.path, axis.value(ui)));
             }
         }
-        Point { index, block: b, replicate: replicate as u32, overrides }
+        if let Some((s, row)) = sensitivity {
+            for (axis, ui) in s.axes.iter().zip(s.design.unit_row(row)) {
+                overrides.push((axis.path, axis.value(ui)));
+            }
+        }
+        Point { index, block: b, replicate: replicate as u32, design, overrides }
     }
 
     /// The resolved scenario of run `index`.
@@ -829,9 +1005,7 @@ impl Sweep {
         for b in &self.blocks {
             b.set.iter().for_each(|(p, _, _)| add(p));
             b.axes.iter().flat_map(|a| &a.columns).for_each(|c| add(&c.path));
-            if let BlockKind::Random(r) = &b.kind {
-                r.axes.iter().for_each(|a| add(&a.path));
-            }
+            b.kind.sampled_axes().iter().for_each(|a| add(&a.path));
         }
         out
     }
@@ -871,10 +1045,7 @@ impl Sweep {
             .axes
             .iter()
             .flat_map(|a| a.columns.iter().map(|c| (c.path, c.line)))
-            .chain(match &block.kind {
-                BlockKind::Random(r) => r.axes.iter().map(|a| (a.path, a.line)).collect::<Vec<_>>(),
-                BlockKind::Grid => vec![],
-            })
+            .chain(block.kind.sampled_axes().iter().map(|a| (a.path, a.line)))
             .chain(block.set.iter().map(|(p, _, l)| (*p, *l)))
             .chain(self.base.iter().map(|(p, _, l)| (*p, *l)))
             .chain(self.overrides.iter().map(|(p, _)| (*p, 0)));
@@ -1099,7 +1270,7 @@ seed = 3
         );
         assert_eq!(
             err("name = \"x\"\ngird = 1\n"),
-            "test.toml:2:1: unknown field `gird`, expected one of `name`, `description`, `base`, `block`, `set`, `grid`, `zip`, `random`"
+            "test.toml:2:1: unknown field `gird`, expected one of `name`, `description`, `base`, `block`, `set`, `grid`, `zip`, `random`, `sensitivity`"
         );
         assert_eq!(
             err("name = \"x\"\n[grid]\n\"surface.alpha\" = []\n"),
@@ -1165,6 +1336,112 @@ seed = 3
                 .fault
                 .onset,
             5.0
+        );
+    }
+
+    const SALTELLI: &str = "name = \"s\"\n[grid]\ntrajectory = [\"circle\", \"eight\"]\n[sensitivity]\nmethod = \"saltelli\"\nsamples = 16\nsecond_order = SECOND\nseed = 2\n[sensitivity.axes]\n\"surface.alpha\" = { uniform = [0.2, 0.8] }\n\"surface.lambda\" = { log-uniform = [2, 20] }\n\"fault.loss\" = { uniform = [0.2, 0.8] }\n";
+
+    #[test]
+    fn saltelli_designs_expand_into_rows_with_roles() {
+        for (second, per) in [("false", 5), ("true", 8)] {
+            let s = parse(&SALTELLI.replace("SECOND", second)).unwrap();
+            assert_eq!(s.len(), 2 * 16 * per, "crossed with the two trajectories");
+            let BlockKind::Sensitivity(block) = &s.blocks[0].kind else { panic!("a sensitivity block") };
+            assert_eq!(block.design.len(), 16 * per);
+            // The design varies fastest: the same rows under each trajectory.
+            assert_eq!(values(&s, "surface.alpha")[..16 * per], values(&s, "surface.alpha")[16 * per..]);
+            assert_eq!(s.point(0).design, Some((Role::A, 0)));
+            assert_eq!(s.point(1).design, Some((Role::AB(1), 0)));
+            assert_eq!(s.point(per - 1).design, Some((Role::B, 0)));
+            assert_eq!(s.point(per + 3).design, Some((Role::AB(3), 1)));
+            if per == 8 {
+                assert_eq!(s.point(6).design, Some((Role::BA(3), 0)));
+            }
+            // AB2 of sample 4 is A with λ from B.
+            let (a, ab, b) =
+                (s.scenario(4 * per).unwrap(), s.scenario(4 * per + 2).unwrap(), s.scenario(5 * per - 1).unwrap());
+            assert_eq!(
+                (ab.surface.alpha, ab.surface.lambda, ab.fault.loss),
+                (a.surface.alpha, b.surface.lambda, a.fault.loss)
+            );
+            // λ is log-uniform on [2, 20]: ln(λ/2)/ln 10 is a Sobol' coordinate.
+            let sobol = super::super::design::unit_points(DesignKind::Sobol, 16, 6, 2, usize::MAX).unwrap();
+            let u = (b.surface.lambda[0] / 2.0).ln() / 10f64.ln();
+            assert!((u - sobol[4 * 6 + 3 + 1]).abs() < 1e-12);
+            assert!((a.surface.alpha - (0.2 + 0.6 * sobol[4 * 6])).abs() < 1e-12);
+        }
+        assert_eq!(
+            parse(&SALTELLI.replace("SECOND", "false")).unwrap().scenario(0).unwrap().trajectory,
+            wmr_model::Trajectory::Circle
+        );
+    }
+
+    #[test]
+    fn morris_designs_expand_into_trajectories() {
+        let s = parse("name = \"m\"\n[[block]]\nname = \"mo\"\n[block.sensitivity]\nmethod = \"morris\"\ntrajectories = 6\nlevels = 4\n[block.sensitivity.axes]\n\"surface.alpha\" = { uniform = [0.2, 0.8] }\n\"fault.onset\" = { uniform = [1, 4] }\n").unwrap();
+        assert_eq!(s.len(), 18);
+        for t in 0..6 {
+            assert_eq!(s.point(3 * t).design, Some((Role::Step(0), t as u32)));
+            for k in 1..3 {
+                let (p, q) = (s.scenario(3 * t + k - 1).unwrap(), s.scenario(3 * t + k).unwrap());
+                let da = (q.surface.alpha - p.surface.alpha).abs();
+                let dt = (q.fault.onset - p.fault.onset).abs();
+                // Δ = 4 / 6 of each range, one factor at a time.
+                assert!((da < 1e-12) != (dt < 1e-12), "exactly one factor changes");
+                assert!(da < 1e-12 || (da - 0.4).abs() < 1e-12);
+                assert!(dt < 1e-12 || (dt - 2.0).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn sensitivity_design_errors_name_the_line_key_and_expectation() {
+        let text = |method: &str, rest: &str, axes: &str| {
+            format!("name = \"x\"\n[sensitivity]\nmethod = \"{method}\"\n{rest}\n[sensitivity.axes]\n{axes}")
+        };
+        let alpha = "\"surface.alpha\" = { uniform = [0.2, 0.8] }\n";
+        assert_eq!(
+            err(&text("saltelli", "samples = 48", alpha)),
+            "test.toml:4: block `main`, value 48: `samples` of a saltelli design is a power of two from 1 to 65536"
+        );
+        assert_eq!(
+            err(&text("sobol", "samples = 64", alpha)),
+            "test.toml:3: block `main`, value \"sobol\": sensitivity `method` is one of: saltelli, morris"
+        );
+        assert_eq!(
+            err(&text("saltelli", "samples = 64", "")),
+            "test.toml:3: block `main`: a sensitivity design needs at least one axis in its `axes` table"
+        );
+        assert_eq!(
+            err(&text("saltelli", "", alpha)),
+            "test.toml:3: block `main`: method `saltelli` needs `samples`, a power of two"
+        );
+        assert_eq!(
+            err(&text("saltelli", "samples = 64\ntrajectories = 3", alpha)),
+            "test.toml:5: block `main`: `trajectories` does not apply to method `saltelli`, which takes samples, second_order, seed"
+        );
+        assert_eq!(
+            err(&text("morris", "trajectories = 4\nlevels = 5", alpha)),
+            "test.toml:5: block `main`, value 5: `levels` of a morris design is an even number from 2 to 1000"
+        );
+        assert_eq!(
+            err(&text("morris", "samples = 4", alpha)),
+            "test.toml:4: block `main`: `samples` does not apply to method `morris`, which takes trajectories, levels, seed"
+        );
+        assert_eq!(
+            err(&text("morris", "trajectories = 4", "preset = { choice = [\"ismc\", \"fosmc-sta\"] }\n")),
+            "test.toml:6: block `main`, axis `preset`, value { choice = [\"ismc\", \"fosmc-sta\"] }: a sensitivity axis is `uniform` or `log-uniform` (a continuous factor)"
+        );
+        assert_eq!(
+            err(&format!("{}[grid]\n\"surface.alpha\" = [0.3]\n", text("morris", "trajectories = 4", alpha))),
+            "test.toml:6: block `main`, axis `surface.alpha`: `surface.alpha` is also set by `surface.alpha` in `grid` (line 8); set each parameter in one place"
+        );
+        assert_eq!(
+            err(&format!(
+                "{}[random]\ndesign = \"lhs\"\nsamples = 3\n[random.axes]\n\"fault.onset\" = {{ uniform = [1, 2] }}\n",
+                text("morris", "trajectories = 4", alpha)
+            )),
+            "test.toml:3: block `main`: a block has either a `random` or a `sensitivity` design, not both"
         );
     }
 

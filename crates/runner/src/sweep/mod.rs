@@ -8,8 +8,10 @@
 
 pub mod design;
 mod expand;
+pub mod sensitivity;
 pub mod spec;
 
 pub use expand::{
-    Axis, AxisColumn, Block, BlockKind, DEFAULT_MAX_RUNS, Point, RandomAxis, RandomBlock, SpecError, Sweep,
+    Axis, AxisColumn, Block, BlockKind, DEFAULT_MAX_RUNS, Point, RandomAxis, RandomBlock, SensitivityBlock, SpecError,
+    Sweep,
 };

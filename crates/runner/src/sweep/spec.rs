@@ -35,6 +35,8 @@ pub struct SpecFile {
     pub zip: Vec<Entries>,
     /// Random design of a single implicit block.
     pub random: Option<RandomSpec>,
+    /// Sensitivity design of a single implicit block.
+    pub sensitivity: Option<SensitivitySpec>,
 }
 
 /// One block of runs: fixed values plus either grid/zip axes or a random design.
@@ -54,6 +56,8 @@ pub struct BlockSpec {
     pub zip: Vec<Entries>,
     /// A random design instead of (or crossed with) the grid.
     pub random: Option<RandomSpec>,
+    /// A sensitivity design instead of (or crossed with) the grid.
+    pub sensitivity: Option<SensitivitySpec>,
 }
 
 /// A seeded random design.
@@ -69,5 +73,26 @@ pub struct RandomSpec {
     /// Independent draws of the design with seeds `seed, seed + 1, …`. Default 1.
     pub replicates: Option<Spanned<i64>>,
     /// Distribution of each sampled parameter.
+    pub axes: Entries,
+}
+
+/// A sensitivity design (Saltelli or Morris).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensitivitySpec {
+    /// `saltelli` or `morris`.
+    pub method: Spanned<String>,
+    /// Saltelli: the base sample size N, a power of two.
+    pub samples: Option<Spanned<i64>>,
+    /// Saltelli: also the rows for second-order indices (default false).
+    pub second_order: Option<Spanned<bool>>,
+    /// Morris: the number of trajectories.
+    pub trajectories: Option<Spanned<i64>>,
+    /// Morris: the number of grid levels, even (default 4).
+    pub levels: Option<Spanned<i64>>,
+    /// Seed of the design (default 0).
+    pub seed: Option<Spanned<i64>>,
+    /// The factors: `uniform` or `log-uniform` distributions.
+    #[serde(default)]
     pub axes: Entries,
 }
