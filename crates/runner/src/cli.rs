@@ -44,6 +44,9 @@ pub enum Command {
     /// Write a self-contained HTML report of a results table (tables, parameter plots,
     /// heatmaps, re-simulated runs).
     Report(ReportArgs),
+    /// Sobol' indices (S1, ST, S2) or Morris measures (μ*, μ, σ) of a metric from a
+    /// table whose sweep file has a sensitivity design.
+    Sensitivity(SensitivityArgs),
 }
 
 /// Arguments of `wmr run`.
@@ -261,4 +264,49 @@ pub struct ReportArgs {
     /// Runs to re-simulate and plot: best, worst, run ids or #INDEX, comma-separated.
     #[arg(long, value_name = "RUNS", value_delimiter = ',', default_value = "best,worst")]
     pub runs: Vec<String>,
+}
+
+/// What `wmr sensitivity` does with design rows that have no value of the metric.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum OnMissingArg {
+    /// Refuse, saying how many rows lack a value and why.
+    Refuse,
+    /// Drop every base sample (or trajectory) with a row lacking a value.
+    DropSample,
+    /// Give those rows the worst value of the metric in their group.
+    Worst,
+}
+
+/// Output formats of `wmr sensitivity`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SensitivityFormat {
+    /// An aligned table for people.
+    Table,
+    /// JSON.
+    Json,
+}
+
+/// Arguments of `wmr sensitivity`.
+#[derive(Debug, Args)]
+pub struct SensitivityArgs {
+    /// A results folder (results/NAME) or its runs.parquet.
+    pub results: PathBuf,
+    /// The metric whose sensitivity is computed.
+    #[arg(long, default_value = "ise_x_post")]
+    pub metric: String,
+    /// Columns that separate designs crossed with grid axes, comma-separated (e.g. preset).
+    #[arg(long, value_name = "COLS", value_delimiter = ',')]
+    pub group_by: Vec<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = SensitivityFormat::Table)]
+    pub format: SensitivityFormat,
+    /// Bootstrap resamples of the base samples for the 95 % half-widths (0: none).
+    #[arg(long, value_name = "N", default_value_t = 1000)]
+    pub bootstrap: usize,
+    /// Seed of the bootstrap.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Rule for rows without a value (diverged, failed, timeout, null metric).
+    #[arg(long, value_enum, default_value_t = OnMissingArg::Refuse)]
+    pub on_missing: OnMissingArg,
 }

@@ -30,6 +30,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Check(args) => crate::analysis::check(args),
         Command::Compare(args) => crate::analysis::compare(args),
         Command::Report(args) => crate::analysis::report(args),
+        Command::Sensitivity(args) => crate::answers::sensitivity(args),
     }
 }
 

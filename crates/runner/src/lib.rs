@@ -41,6 +41,7 @@ pub mod query;
 pub mod replay;
 pub mod report;
 pub mod scenario;
+pub mod sensitivity;
 pub mod simulation;
 pub mod sweep;
 pub mod table;

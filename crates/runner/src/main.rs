@@ -7,6 +7,7 @@
 //! are kept).
 
 mod analysis;
+mod answers;
 mod cli;
 mod commands;
 mod progress;

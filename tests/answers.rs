@@ -1,0 +1,141 @@
+//! `wmr sensitivity` end to end: sweeps with Saltelli and Morris designs run through the
+//! binary, the indices read back as JSON and checked against the library's estimators
+//! on the table's own rows, and the rules for diverged runs.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+use wmr_runner::sensitivity::sobol_indices;
+use wmr_runner::table::ResultsTable;
+
+fn wmr(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).output().expect("the binary runs")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("wmr-answers-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn sweep(dir: &Path, text: &str) -> PathBuf {
+    let spec = dir.join("spec.toml");
+    std::fs::write(&spec, text).unwrap();
+    let out = dir.join("out");
+    let o = wmr(&["sweep", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--threads", "2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    out
+}
+
+const SALTELLI: &str = r#"name = "sens"
+[base]
+preset = "fosmc-sta"
+solver.duration = 1.0
+fault.onset = 0.3
+[sensitivity]
+method = "saltelli"
+samples = 8
+seed = 4
+[sensitivity.axes]
+"surface.alpha" = { uniform = [0.2, 0.7] }
+"fault.loss" = { uniform = [0.2, 0.8] }
+BOUND
+"#;
+
+#[test]
+fn saltelli_indices_are_the_estimators_on_the_tables_rows() {
+    let dir = temp_dir("saltelli");
+    let out = sweep(&dir, &SALTELLI.replace("BOUND", ""));
+    let o =
+        wmr(&["sensitivity", out.to_str().unwrap(), "--format", "json", "--metric", "iae_x_post", "--bootstrap", "50"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let group = &json["groups"][0];
+    assert_eq!((group["method"].as_str(), group["samples"].as_u64()), (Some("saltelli"), Some(8)));
+    let table = ResultsTable::open(&out).unwrap();
+    assert_eq!(table.len(), 8 * 4);
+    let roles: Vec<&str> = (0..4).map(|i| table.text_at("design_role", i)).collect();
+    assert_eq!(roles, ["A", "AB1", "AB2", "B"]);
+    let y: Vec<f64> = table.float("iae_x_post").unwrap().iter().map(|v| v.unwrap()).collect();
+    let expected = sobol_indices(&y, 2, false);
+    for (k, name) in ["surface.alpha", "fault.loss"].iter().enumerate() {
+        let f = &group["factors"][k];
+        assert_eq!(f["name"].as_str(), Some(*name));
+        // JSON keeps every digit; serde_json's parser may round the last one.
+        assert!((f["S1"].as_f64().unwrap() - expected.s1[k]).abs() < 1e-12);
+        assert!((f["ST"].as_f64().unwrap() - expected.st[k]).abs() < 1e-12);
+        assert!(f["S1_conf"].as_f64().unwrap() > 0.0);
+    }
+    let text = wmr(&["sensitivity", out.to_str().unwrap(), "--metric", "iae_x_post"]);
+    let text = String::from_utf8_lossy(&text.stdout).into_owned();
+    assert!(text.contains("every design row has a value") && text.contains("surface.alpha"), "{text}");
+    // Not a metric, no design: one-line errors, exit 2.
+    let bad = wmr(&["sensitivity", out.to_str().unwrap(), "--metric", "ise"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).starts_with("wmr: --metric ise: not a metric"));
+}
+
+#[test]
+fn diverged_rows_are_refused_unless_a_rule_is_chosen() {
+    let dir = temp_dir("missing");
+    // A divergence bound below the initial error makes some runs diverge at once.
+    let out = sweep(&dir, &SALTELLI.replace("BOUND", "\"solver.divergence_bound\" = { uniform = [0.2, 5.0] }"));
+    let table = ResultsTable::open(&out).unwrap();
+    let diverged = (0..table.len()).filter(|&i| table.status(i) == "diverged").count();
+    assert!(diverged > 0 && diverged < table.len(), "{diverged} of {}", table.len());
+    let path = out.to_str().unwrap();
+    let refused = wmr(&["sensitivity", path]);
+    assert_eq!(refused.status.code(), Some(2));
+    let message = String::from_utf8_lossy(&refused.stderr).into_owned();
+    assert_eq!(
+        message.trim_end(),
+        format!(
+            "wmr: block `main`: {diverged} design row(s) have no ise_x_post ({diverged} diverged); choose --on-missing drop-sample or worst"
+        )
+    );
+    let worst = wmr(&["sensitivity", path, "--on-missing", "worst", "--format", "json"]);
+    assert!(worst.status.success());
+    let json: Value = serde_json::from_slice(&worst.stdout).unwrap();
+    assert_eq!(json["on_missing"], "worst");
+    assert_eq!(json["groups"][0]["missing"]["diverged"].as_u64(), Some(diverged as u64));
+    assert_eq!(json["groups"][0]["used"].as_u64(), Some(8));
+    let dropped = wmr(&["sensitivity", path, "--on-missing", "drop-sample"]);
+    let text = String::from_utf8_lossy(&dropped.stdout).into_owned();
+    if dropped.status.success() {
+        assert!(text.contains("rule drop-sample") && text.contains("of 8 samples used"), "{text}");
+    } else {
+        assert!(String::from_utf8_lossy(&dropped.stderr).contains("after drop-sample"));
+    }
+}
+
+#[test]
+fn morris_measures_come_from_the_trajectories() {
+    let dir = temp_dir("morris");
+    let text = r#"name = "mo"
+[base]
+preset = "fosmc-sta"
+solver.duration = 1.0
+fault.onset = 0.3
+[sensitivity]
+method = "morris"
+trajectories = 5
+levels = 4
+[sensitivity.axes]
+"surface.alpha" = { uniform = [0.2, 0.7] }
+"fault.loss" = { uniform = [0.2, 0.8] }
+"#;
+    let out = sweep(&dir, text);
+    let o = wmr(&["sensitivity", out.to_str().unwrap(), "--format", "json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let group = &json["groups"][0];
+    assert_eq!(group["method"], "morris");
+    for f in group["factors"].as_array().unwrap() {
+        let (mu_star, mu) = (f["mu_star"].as_f64().unwrap(), f["mu"].as_f64().unwrap());
+        assert!(mu_star >= mu.abs() - 1e-15 && mu_star > 0.0, "{f}");
+    }
+    // The loss of effectiveness matters more to the post-fault error than nothing at all.
+    assert!(group["factors"][1]["mu_star"].as_f64().unwrap() > 0.0);
+}
