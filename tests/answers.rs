@@ -78,6 +78,31 @@ fn saltelli_indices_are_the_estimators_on_the_tables_rows() {
 }
 
 #[test]
+fn the_report_shows_the_indices_of_a_sensitivity_design_only() {
+    let dir = temp_dir("report");
+    let out = sweep(&dir, &SALTELLI.replace("BOUND", ""));
+    let page = dir.join("report.html");
+    let o = wmr(&["report", out.to_str().unwrap(), "--out", page.to_str().unwrap(), "--runs", "best"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(html.contains("<section id=\"sensitivity\">") && html.contains("<a href=\"#sensitivity\">"));
+    let section = &html[html.find("<section id=\"sensitivity\">").unwrap()..];
+    let section = &section[..section.find("</section>").unwrap()];
+    assert!(
+        section.contains("surface.alpha") && section.contains("fault.loss") && section.contains("<svg"),
+        "{section}"
+    );
+    // A table without a design has no such section.
+    let grid = sweep(
+        &temp_dir("report-grid"),
+        "name = \"g\"\n[base]\nsolver.duration = 0.5\n[grid]\npreset = [\"ismc\", \"ismc-sta\"]\n",
+    );
+    let page = dir.join("grid.html");
+    assert!(wmr(&["report", grid.to_str().unwrap(), "--out", page.to_str().unwrap()]).status.success());
+    assert!(!std::fs::read_to_string(&page).unwrap().contains("id=\"sensitivity\""));
+}
+
+#[test]
 fn diverged_rows_are_refused_unless_a_rule_is_chosen() {
     let dir = temp_dir("missing");
     // A divergence bound below the initial error makes some runs diverge at once.

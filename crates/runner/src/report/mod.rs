@@ -11,6 +11,8 @@
 //!   controller: the median over the other axes with its inter-quartile band;
 //! - `heatmaps`: the first chosen metric over each pair of swept numeric parameters,
 //!   per controller (median per cell, viridis, diverged runs hatched);
+//! - `sensitivity` (only for a table with a sensitivity design, [`sensitivity::SECTION`]):
+//!   S1 and ST with their 95 % intervals per factor, or Morris μ*, for the first metric;
 //! - `fault-response`: the best run of each controller on each reference re-simulated
 //!   around the fault onset: position error and wheel torque;
 //! - `runs`: the paper's figure set for chosen runs, re-simulated from the scenario:
@@ -24,6 +26,7 @@
 pub mod chart;
 pub mod colormap;
 pub mod heatmap;
+pub mod sensitivity;
 
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -336,12 +339,18 @@ pub fn build(table: &ResultsTable, options: &ReportOptions) -> Result<Report, Re
     body.push_str(&paper_table(&ctx, "paper-table-post", &PAPER_METRICS_POST, "over the post-fault window [T_f, T]"));
     body.push_str(&parameters(&ctx, &metrics));
     body.push_str(&heatmaps(&mut ctx, &metrics, options.max_heatmaps));
+    let sensitivity = sensitivity::section(table, &metrics[0].0);
+    body.push_str(sensitivity.as_deref().unwrap_or(""));
     body.push_str(&fault_response(&mut ctx));
     body.push_str(&runs_section(&mut ctx, &chosen));
 
     let name = &table.manifest.name;
-    let nav: Vec<String> =
-        SECTIONS.iter().map(|(id, title)| format!("<a href=\"#{id}\">{}</a>", escape(title))).collect();
+    let shown = SECTIONS
+        .iter()
+        .take(5)
+        .chain(sensitivity.is_some().then_some(&sensitivity::SECTION))
+        .chain(SECTIONS.iter().skip(5));
+    let nav: Vec<String> = shown.map(|(id, title)| format!("<a href=\"#{id}\">{}</a>", escape(title))).collect();
     let html = format!(
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>wmr report: {}</title>\n<style>{CSS}</style>\n</head>\n<body>\n<header><h1>wmr report: <code>{}</code></h1><nav>{}</nav></header>\n<main>\n{body}</main>\n<footer>Made by {} from {}; every figure is inline SVG, nothing is fetched.</footer>\n</body>\n</html>\n",
         escape(name),
