@@ -69,6 +69,8 @@ fn write_table(dir: &Path, spec: &str, rows: &[Made], runs: usize, status: Optio
                 replicate: 0,
                 design_role: None,
                 design_sample: None,
+                generation: None,
+                evaluation: None,
                 preset: r.preset.into(),
                 trajectory: r.trajectory.into(),
                 params: vec![wmr_runner::output::Cell::Float(Some(r.alpha))],

@@ -164,3 +164,83 @@ levels = 4
     // The loss of effectiveness matters more to the post-fault error than nothing at all.
     assert!(group["factors"][1]["mu_star"].as_f64().unwrap() > 0.0);
 }
+
+#[test]
+fn worst_finds_the_largest_loss_and_keeps_every_evaluation() {
+    let dir = temp_dir("worst");
+    let out = dir.join("w");
+    let args = [
+        "worst",
+        "--preset",
+        "ismc,ismc-sta",
+        "--bound",
+        "fault.loss=0:0.9",
+        "--set",
+        "solver.duration=2",
+        "--set",
+        "fault.onset=0.5",
+        "--budget",
+        "16",
+        "--restarts",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let o = wmr(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let lines: Vec<&str> = text.lines().filter(|l| l.starts_with("ismc")).collect();
+    assert_eq!(lines.len(), 2, "{text}");
+    for l in lines {
+        let cells: Vec<&str> = l.split_whitespace().collect();
+        assert_eq!((cells[2], cells[3]), ("ok", "0.9"), "the worst loss is the bound: {l}");
+    }
+    let table = ResultsTable::open(&out).unwrap();
+    assert!(table.len() <= 32 && table.len() > 10);
+    let generation = table.uint("generation").unwrap();
+    let evaluation = table.uint("evaluation").unwrap();
+    assert_eq!((generation[0], evaluation[0], evaluation[1]), (Some(0), Some(0), Some(1)));
+    assert!(generation.contains(&Some(1)));
+    assert_eq!(table.text_at("block", 0), "ismc");
+    assert!(table.float("fault_loss_right").unwrap().iter().all(|v| v.is_some_and(|x| (0.0..=0.9).contains(&x))));
+    // A second search into the same folder needs --force; bad bounds are one line, exit 2.
+    let again = wmr(&args);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("exists; pass --force"));
+    let bad = wmr(&["worst", "--bound", "fault.loss=0.9:0.1"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert_eq!(
+        String::from_utf8_lossy(&bad.stderr).trim_end(),
+        "wmr: --bound `fault.loss`: expected finite bounds with low < high, got [0.9, 0.1]"
+    );
+}
+
+#[test]
+fn the_shipped_worst_spec_parses() {
+    let dir = temp_dir("worst-spec");
+    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../sweeps/worst.toml");
+    let out = dir.join("w");
+    let o = wmr(&[
+        "worst",
+        spec.to_str().unwrap(),
+        "--budget",
+        "6",
+        "--restarts",
+        "1",
+        "--set",
+        "solver.duration=4",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(ResultsTable::open(&out).unwrap().len(), 4 * 6);
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "name = \"b\"\n[worst]\nbudjet = 3\n").unwrap();
+    let o = wmr(&["worst", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("bad.toml:3: unknown field `budjet`"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

@@ -162,8 +162,8 @@ fn parquet_round_trip_matches_single_runs() {
     let schema = table.schema();
     let field_names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
     assert_eq!(&field_names[..6], ["index", "run_id", "block", "replicate", "preset", "trajectory"]);
-    assert_eq!(field_names.len(), 6 + columns.len() + METRICS.len() + 4 + 2);
-    assert_eq!(&field_names[field_names.len() - 2..], ["design_role", "design_sample"]);
+    assert_eq!(field_names.len(), 6 + columns.len() + METRICS.len() + 4 + 4);
+    assert_eq!(&field_names[field_names.len() - 4..], ["design_role", "design_sample", "generation", "evaluation"]);
     assert!(matches!(schema.field_with_name("preset").unwrap().data_type(), arrow_schema::DataType::Dictionary(_, _)));
 
     let index = table.column_by_name("index").unwrap().as_primitive::<UInt64Type>();

@@ -1,15 +1,23 @@
-//! The binary's glue for `sensitivity`: reads a results table through the library and
-//! prints the indices as a table or JSON.
+//! The binary's glue for `sensitivity` (reads a results table through the library and
+//! prints the indices as a table or JSON) and `worst` (reads its spec file, runs the
+//! search, writes every evaluation to a results table and prints the worst cases).
 
+use std::collections::{BTreeMap, HashMap};
 use std::fmt::Write as _;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Result, anyhow, bail};
 use serde_json::{Value, json};
+use wmr_model::Named;
+use wmr_runner::output::{ResultRow, ResultsWriter, param_columns};
+use wmr_runner::params::ParamRef;
+use wmr_runner::scenario::{Scenario, parse_overrides};
 use wmr_runner::sensitivity::{self, FactorValues, OnMissing, SensitivityQuery, SensitivityResult};
-use wmr_runner::table::ResultsTable;
+use wmr_runner::table::{ResultsTable, format_number};
+use wmr_runner::worst::{Bound, Evaluation, WorstQuery, search, worst as wmr_search_worst};
 
-use crate::cli::{OnMissingArg, SensitivityArgs, SensitivityFormat};
+use crate::cli::{OnMissingArg, SensitivityArgs, SensitivityFormat, WorstArgs};
 
 fn num(x: f64) -> Value {
     serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number)
@@ -160,6 +168,234 @@ pub fn sensitivity(args: SensitivityArgs) -> Result<ExitCode> {
     match args.format {
         SensitivityFormat::Table => print!("{}", text(&result, &table)),
         SensitivityFormat::Json => println!("{}", serde_json::to_string_pretty(&json_of(&result))?),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The `[worst]` section of a worst-case spec file (flags override it).
+#[derive(Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WorstSection {
+    metric: Option<String>,
+    presets: Option<Vec<String>>,
+    budget: Option<usize>,
+    restarts: Option<usize>,
+    seed: Option<u64>,
+    #[serde(default)]
+    bounds: indexmap::IndexMap<String, toml::Value>,
+}
+
+/// A worst-case spec file: a name, scenario values in `[base]`, and `[worst]`.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WorstFile {
+    name: String,
+    #[serde(default)]
+    description: String,
+    #[serde(default)]
+    base: toml::Table,
+    #[serde(default)]
+    worst: WorstSection,
+}
+
+/// The default box: every fault parameter over a range the model admits.
+const DEFAULT_BOUNDS: [(&str, f64, f64); 5] = [
+    ("fault.loss", 0.0, 0.9),
+    ("fault.bias", 0.0, 4.0),
+    ("fault.frequency", 0.05, 2.0),
+    ("fault.onset", 2.0, 20.0),
+    ("fault.ramp", 0.0, 4.0),
+];
+
+fn bound(origin: &str, path: &str, low: f64, high: f64) -> Result<Bound> {
+    let param = ParamRef::parse(path).map_err(|e| anyhow!("{origin} `{path}`: {e}"))?;
+    if !(low.is_finite() && high.is_finite() && low < high) {
+        bail!("{origin} `{path}`: expected finite bounds with low < high, got [{low}, {high}]");
+    }
+    Ok(Bound { path: param, low, high })
+}
+
+fn parse_bound_flag(text: &str) -> Result<Bound> {
+    let bad = || anyhow!("--bound {text}: expected PATH=LOW:HIGH, e.g. fault.loss=0:0.9");
+    let (path, range) = text.split_once('=').ok_or_else(bad)?;
+    let (low, high) = range.split_once(':').ok_or_else(bad)?;
+    let low: f64 = low.trim().parse().map_err(|_| bad())?;
+    let high: f64 = high.trim().parse().map_err(|_| bad())?;
+    bound("--bound", path.trim(), low, high)
+}
+
+/// A parameter's value, four significant digits (a vector of equal elements as one).
+fn shown(v: &wmr_runner::params::ParamValue) -> String {
+    use wmr_runner::params::ParamValue;
+    let four = |x: f64| format_number(format!("{x:.4e}").parse().unwrap_or(x));
+    match v {
+        ParamValue::Real(x) => four(*x),
+        ParamValue::Vector(xs) if xs.windows(2).all(|p| p[0] == p[1]) && !xs.is_empty() => four(xs[0]),
+        ParamValue::Vector(xs) => format!("[{}]", xs.iter().map(|&x| four(x)).collect::<Vec<_>>().join(", ")),
+        other => other.to_string(),
+    }
+}
+
+/// `wmr worst`.
+pub fn worst(args: WorstArgs) -> Result<ExitCode> {
+    let (file, text) = match &args.spec {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).map_err(|e| anyhow!("{}: cannot read: {e}", path.display()))?;
+            let file: WorstFile = toml::from_str(&text).map_err(|e| {
+                let line = e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+                anyhow!(
+                    "{}:{}: {}",
+                    path.display(),
+                    line.map_or(String::new(), |l| l.to_string()),
+                    e.message().trim_end()
+                )
+            })?;
+            (Some(file), text)
+        }
+        None => (None, String::new()),
+    };
+    let origin = args.spec.as_ref().map_or("--spec".to_owned(), |p| p.display().to_string());
+    let section = file.as_ref().map(|f| &f.worst);
+    let metric =
+        args.metric.clone().or_else(|| section.and_then(|s| s.metric.clone())).unwrap_or_else(|| "ise_x_post".into());
+    if wmr_runner::query::direction(&metric).is_none() {
+        bail!("--metric {metric}: not a metric (expected one of: {})", wmr_runner::query::metric_list());
+    }
+    let presets: Vec<String> = if !args.presets.is_empty() {
+        args.presets.clone()
+    } else {
+        section
+            .and_then(|s| s.presets.clone())
+            .unwrap_or_else(|| vec!["ismc".into(), "ismc-era".into(), "ismc-sta".into(), "fosmc-sta".into()])
+    };
+    let mut bounds = Vec::new();
+    if !args.bounds.is_empty() {
+        for b in &args.bounds {
+            bounds.push(parse_bound_flag(b)?);
+        }
+    } else if let Some(s) = section.filter(|s| !s.bounds.is_empty()) {
+        for (path, v) in &s.bounds {
+            let pair = v.as_array().filter(|a| a.len() == 2).and_then(|a| {
+                let n = |x: &toml::Value| x.as_float().or_else(|| x.as_integer().map(|i| i as f64));
+                Some((n(&a[0])?, n(&a[1])?))
+            });
+            let (low, high) =
+                pair.ok_or_else(|| anyhow!("{origin}: [worst.bounds] `{path}`: expected [low, high], got {v}"))?;
+            bounds.push(bound(&format!("{origin}: [worst.bounds]"), path, low, high)?);
+        }
+    } else {
+        for (path, low, high) in DEFAULT_BOUNDS {
+            bounds.push(bound("default bound", path, low, high)?);
+        }
+    }
+    let budget = args.budget.or_else(|| section.and_then(|s| s.budget)).unwrap_or(100);
+    let restarts = args.restarts.or_else(|| section.and_then(|s| s.restarts)).unwrap_or(4);
+    let seed = args.seed.or_else(|| section.and_then(|s| s.seed)).unwrap_or(0);
+    if budget == 0 || restarts == 0 {
+        bail!("--budget and --restarts: expected at least 1, got {budget} and {restarts}");
+    }
+    let base_text = file.as_ref().map(|f| toml::to_string(&f.base)).transpose()?.unwrap_or_default();
+    let base = Scenario::from_toml(&base_text).map_err(|e| anyhow!("{origin}: [base]: {}", e.message().trim_end()))?;
+    let overrides = parse_overrides(&args.set).map_err(|e| anyhow!("{e}"))?;
+    let base = base.with(&overrides).map_err(|e| anyhow!("--set: {e}"))?;
+    let name = file.as_ref().map_or("worst".to_owned(), |f| f.name.clone());
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&name));
+    let table_path = out.join("runs.parquet");
+    if table_path.exists() && !args.force {
+        bail!("{}: exists; pass --force to replace it", table_path.display());
+    }
+    let query = WorstQuery { metric: metric.clone(), bounds: bounds.clone(), budget, restarts, seed };
+    let mut scenarios = Vec::new();
+    for p in &presets {
+        let preset = parse_overrides(&[format!("preset={p}")]).map_err(|e| anyhow!("--preset {p}: {e}"))?;
+        scenarios.push(base.with(&preset).map_err(|e| anyhow!("--preset {p}: {e}"))?);
+    }
+    if let Some(threads) = args.threads {
+        rayon::ThreadPoolBuilder::new().num_threads(threads.clamp(1, 1024)).build_global().ok();
+    }
+    let started = std::time::Instant::now();
+    let results: Vec<Vec<Evaluation>> = scenarios.iter().map(|s| search(s, &query)).collect();
+
+    // The table: one row per evaluation, the bounded parameters as columns.
+    let params: Vec<ParamRef> = bounds.iter().map(|b| b.path).collect();
+    let columns = param_columns(&params);
+    std::fs::create_dir_all(&out).map_err(|e| anyhow!("{}: cannot create: {e}", out.display()))?;
+    let mut writer = ResultsWriter::create(&table_path, columns.clone(), HashMap::new())?;
+    let mut index = 0u64;
+    let mut counts: BTreeMap<String, usize> = BTreeMap::new();
+    for (preset, evaluations) in presets.iter().zip(&results) {
+        for e in evaluations {
+            *counts.entry(e.record.status.as_str().to_owned()).or_default() += 1;
+            writer.push(ResultRow {
+                index,
+                run_id: e.scenario.run_id(),
+                block: preset.clone(),
+                replicate: 0,
+                preset: e.scenario.preset.name().into_owned(),
+                trajectory: e.scenario.trajectory.name().into_owned(),
+                params: columns.iter().map(|c| c.extract(&e.scenario)).collect(),
+                record: e.record.clone(),
+                design_role: None,
+                design_sample: None,
+                generation: Some(e.restart),
+                evaluation: Some(e.evaluation),
+            })?;
+            index += 1;
+        }
+    }
+    let manifest = json!({
+        "name": name,
+        "kind": "worst",
+        "spec_file": args.spec.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
+        "spec_text": text,
+        "description": file.as_ref().map(|f| f.description.clone()).unwrap_or_default(),
+        "metric": metric,
+        "bounds": bounds.iter().map(|b| json!([b.path.path(), b.low, b.high])).collect::<Vec<_>>(),
+        "budget": budget,
+        "restarts": restarts,
+        "seed": seed,
+        "set": args.set,
+        "runs": index,
+        "rows": index,
+        "status_counts": counts,
+        "interrupted": false,
+        "tool": format!("wmr {}", env!("CARGO_PKG_VERSION")),
+        "build": wmr_runner::manifest::build_id(),
+        "elapsed_s": started.elapsed().as_secs_f64(),
+        "parameter_columns": columns.iter().map(|c| json!([c.name, c.param.path()])).collect::<Vec<_>>(),
+    });
+    let manifest_text = serde_json::to_string(&manifest)?;
+    writer.finish(&[("wmr.manifest".to_owned(), manifest_text), ("wmr.status".to_owned(), "complete".to_owned())])?;
+    std::fs::write(out.join("manifest.json"), serde_json::to_string_pretty(&manifest)? + "\n")?;
+
+    // The worst case per controller.
+    let mut header = vec!["preset".to_owned(), metric.clone(), "status".to_owned()];
+    header.extend(bounds.iter().map(|b| b.path.path()));
+    header.push("runs".into());
+    let rows: Vec<Vec<String>> = presets
+        .iter()
+        .zip(&results)
+        .filter_map(|(p, ev)| {
+            let w = wmr_search_worst(ev)?;
+            let mut line = vec![p.clone(), if w.value.is_finite() { format_number(w.value) } else { "∞".into() }];
+            line.push(w.record.status.as_str().to_owned());
+            line.extend(bounds.iter().map(|b| shown(&b.path.read(&w.scenario))));
+            line.push(ev.len().to_string());
+            Some(line)
+        })
+        .collect();
+    println!(
+        "worst case of {metric} per controller: Nelder–Mead, {restarts} restart(s), budget {budget} runs each; {} runs in {:.1} s -> {}\n",
+        index,
+        started.elapsed().as_secs_f64(),
+        table_path.display()
+    );
+    let widths: Vec<usize> = (0..header.len())
+        .map(|k| rows.iter().map(|r| r[k].chars().count()).chain([header[k].chars().count()]).max().unwrap_or(0))
+        .collect();
+    for line in std::iter::once(&header).chain(&rows) {
+        let cells: Vec<String> = line.iter().zip(&widths).map(|(c, w)| format!("{c:<w$}")).collect();
+        println!("{}", cells.join("  ").trim_end());
     }
     Ok(ExitCode::SUCCESS)
 }

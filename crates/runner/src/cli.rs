@@ -47,6 +47,9 @@ pub enum Command {
     /// Sobol' indices (S1, ST, S2) or Morris measures (μ*, μ, σ) of a metric from a
     /// table whose sweep file has a sensitivity design.
     Sensitivity(SensitivityArgs),
+    /// The admissible fault that maximises a metric for each controller (Nelder–Mead
+    /// with restarts within bounds), every evaluation written to a results table.
+    Worst(WorstArgs),
 }
 
 /// Arguments of `wmr run`.
@@ -309,4 +312,43 @@ pub struct SensitivityArgs {
     /// Rule for rows without a value (diverged, failed, timeout, null metric).
     #[arg(long, value_enum, default_value_t = OnMissingArg::Refuse)]
     pub on_missing: OnMissingArg,
+}
+
+/// Arguments of `wmr worst`.
+#[derive(Debug, Args)]
+pub struct WorstArgs {
+    /// A worst-case spec file: `name`, scenario values in `[base]`, and a `[worst]` table
+    /// (metric, presets, budget, restarts, seed, `[worst.bounds]`); flags override it.
+    pub spec: Option<PathBuf>,
+    /// The metric to maximise [default: ise_x_post].
+    #[arg(long)]
+    pub metric: Option<String>,
+    /// Controllers, comma-separated [default: ismc,ismc-era,ismc-sta,fosmc-sta].
+    #[arg(long = "preset", value_name = "PRESETS", value_delimiter = ',', value_parser = names::<Preset>())]
+    pub presets: Vec<String>,
+    /// A bounded parameter, PATH=LOW:HIGH (repeatable; replaces the file's bounds)
+    /// [default: the fault's loss, bias, frequency, onset and ramp].
+    #[arg(long = "bound", value_name = "PATH=LOW:HIGH")]
+    pub bounds: Vec<String>,
+    /// Simulations per controller [default: 100].
+    #[arg(long, value_name = "N")]
+    pub budget: Option<usize>,
+    /// Nelder–Mead restarts per controller, run in parallel [default: 4].
+    #[arg(long, value_name = "N")]
+    pub restarts: Option<usize>,
+    /// Seed of the restarts' starting points [default: 0].
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Set a scenario parameter (repeatable), after the file's `[base]`.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub set: Vec<String>,
+    /// Output folder [default: results/<name>/, `worst` without a file].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Replace an existing table.
+    #[arg(long)]
+    pub force: bool,
+    /// Worker threads [default: one per core].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
 }

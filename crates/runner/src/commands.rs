@@ -31,6 +31,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Compare(args) => crate::analysis::compare(args),
         Command::Report(args) => crate::analysis::report(args),
         Command::Sensitivity(args) => crate::answers::sensitivity(args),
+        Command::Worst(args) => crate::answers::worst(args),
     }
 }
 

@@ -45,3 +45,4 @@ pub mod sensitivity;
 pub mod simulation;
 pub mod sweep;
 pub mod table;
+pub mod worst;

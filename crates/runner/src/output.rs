@@ -137,6 +137,10 @@ pub struct ResultRow {
     pub design_role: Option<String>,
     /// Base sample (Saltelli) or trajectory (Morris) of a sensitivity design's row.
     pub design_sample: Option<u32>,
+    /// The optimiser's generation (restart) of a `wmr worst` row.
+    pub generation: Option<u32>,
+    /// The evaluation number within its generation of a `wmr worst` row.
+    pub evaluation: Option<u32>,
     /// Preset name.
     pub preset: String,
     /// Trajectory name.
@@ -178,6 +182,8 @@ pub fn results_schema(columns: &[ParamColumn], metadata: HashMap<String, String>
     fields.push(Field::new("wall_time", DataType::Float64, false));
     fields.push(Field::new("design_role", dictionary(), true));
     fields.push(Field::new("design_sample", DataType::UInt32, true));
+    fields.push(Field::new("generation", DataType::UInt32, true));
+    fields.push(Field::new("evaluation", DataType::UInt32, true));
     Schema::new_with_metadata(fields, metadata)
 }
 
@@ -313,6 +319,8 @@ pub fn rows_to_batch(
     arrays.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.record.wall_time))));
     arrays.push(Arc::new(rows.iter().map(|r| r.design_role.as_deref()).collect::<DictionaryArray<Int32Type>>()));
     arrays.push(Arc::new(rows.iter().map(|r| r.design_sample).collect::<UInt32Array>()));
+    arrays.push(Arc::new(rows.iter().map(|r| r.generation).collect::<UInt32Array>()));
+    arrays.push(Arc::new(rows.iter().map(|r| r.evaluation).collect::<UInt32Array>()));
     RecordBatch::try_new(schema.clone(), arrays)
 }
 
