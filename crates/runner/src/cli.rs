@@ -342,7 +342,7 @@ pub struct WorstArgs {
     /// Set a scenario parameter (repeatable), after the file's `[base]`.
     #[arg(long = "set", value_name = "PATH=VALUE")]
     pub set: Vec<String>,
-    /// Output folder [default: results/<name>/, `worst` without a file].
+    /// Output folder [default: results/NAME/ with NAME from the file, or results/worst].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Replace an existing table.
