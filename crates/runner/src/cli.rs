@@ -48,6 +48,12 @@ pub enum Command {
     Report(ReportArgs),
     /// Combine the shards of a split sweep (`wmr sweep --shard`) into one table.
     Merge(MergeArgs),
+    /// Sobol' indices (S1, ST, S2) or Morris measures (μ*, μ, σ) of a metric from a
+    /// table whose sweep file has a sensitivity design.
+    Sensitivity(SensitivityArgs),
+    /// The admissible fault that maximises a metric for each controller (Nelder–Mead
+    /// with restarts within bounds), every evaluation written to a results table.
+    Worst(WorstArgs),
 }
 
 /// Arguments of `wmr run`.
@@ -308,4 +314,88 @@ pub struct MergeArgs {
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
+}
+
+/// What `wmr sensitivity` does with design rows that have no value of the metric.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum OnMissingArg {
+    /// Refuse, saying how many rows lack a value and why.
+    Refuse,
+    /// Drop every base sample (or trajectory) with a row lacking a value.
+    DropSample,
+    /// Give those rows the worst value of the metric in their group.
+    Worst,
+}
+
+/// Output formats of `wmr sensitivity`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SensitivityFormat {
+    /// An aligned table for people.
+    Table,
+    /// JSON.
+    Json,
+}
+
+/// Arguments of `wmr sensitivity`.
+#[derive(Debug, Args)]
+pub struct SensitivityArgs {
+    /// A results folder (results/NAME) or its runs.parquet.
+    pub results: PathBuf,
+    /// The metric whose sensitivity is computed.
+    #[arg(long, default_value = "ise_x_post")]
+    pub metric: String,
+    /// Columns that separate designs crossed with grid axes, comma-separated (e.g. preset).
+    #[arg(long, value_name = "COLS", value_delimiter = ',')]
+    pub group_by: Vec<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = SensitivityFormat::Table)]
+    pub format: SensitivityFormat,
+    /// Bootstrap resamples of the base samples for the 95 % half-widths (0: none).
+    #[arg(long, value_name = "N", default_value_t = 1000)]
+    pub bootstrap: usize,
+    /// Seed of the bootstrap.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Rule for rows without a value (diverged, failed, timeout, null metric).
+    #[arg(long, value_enum, default_value_t = OnMissingArg::Refuse)]
+    pub on_missing: OnMissingArg,
+}
+
+/// Arguments of `wmr worst`.
+#[derive(Debug, Args)]
+pub struct WorstArgs {
+    /// A worst-case spec file: `name`, scenario values in `[base]`, and a `[worst]` table
+    /// (metric, presets, budget, restarts, seed, `[worst.bounds]`); flags override it.
+    pub spec: Option<PathBuf>,
+    /// The metric to maximise [default: ise_x_post].
+    #[arg(long)]
+    pub metric: Option<String>,
+    /// Controllers, comma-separated [default: ismc,ismc-era,ismc-sta,fosmc-sta].
+    #[arg(long = "preset", value_name = "PRESETS", value_delimiter = ',', value_parser = names::<Preset>())]
+    pub presets: Vec<String>,
+    /// A bounded parameter, PATH=LOW:HIGH (repeatable; replaces the file's bounds)
+    /// [default: the fault's loss, bias, frequency, onset and ramp].
+    #[arg(long = "bound", value_name = "PATH=LOW:HIGH")]
+    pub bounds: Vec<String>,
+    /// Simulations per controller [default: 100].
+    #[arg(long, value_name = "N")]
+    pub budget: Option<usize>,
+    /// Nelder–Mead restarts per controller, run in parallel [default: 4].
+    #[arg(long, value_name = "N")]
+    pub restarts: Option<usize>,
+    /// Seed of the restarts' starting points [default: 0].
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+    /// Set a scenario parameter (repeatable), after the file's `[base]`.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub set: Vec<String>,
+    /// Output folder [default: results/NAME/ with NAME from the file, or results/worst].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Replace an existing table.
+    #[arg(long)]
+    pub force: bool,
+    /// Worker threads [default: one per core].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
 }

@@ -13,6 +13,7 @@ use wmr_runner::params::{ParamValue, parameters};
 use wmr_runner::scenario::{Scenario, parse_overrides};
 use wmr_runner::simulation::{Status, Trace, Workspace, simulate_with_probe};
 use wmr_runner::sweep::design::Distribution;
+use wmr_runner::sweep::sensitivity::Method;
 use wmr_runner::sweep::{BlockKind, Sweep};
 
 use crate::cli::{Cli, Command, PlanArgs, PlotArgs, RunArgs};
@@ -31,6 +32,8 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Compare(args) => crate::analysis::compare(args),
         Command::Report(args) => crate::analysis::report(args),
         Command::Merge(args) => crate::merge_command::merge(args),
+        Command::Sensitivity(args) => crate::answers::sensitivity(args),
+        Command::Worst(args) => crate::answers::worst(args),
     }
 }
 
@@ -172,6 +175,9 @@ pub fn describe_plan(sweep: &Sweep, show: usize) -> Result<String> {
         if let BlockKind::Random(r) = &block.kind {
             factors.push(format!("{} samples × {} replicate(s)", r.samples, r.replicates));
         }
+        if let BlockKind::Sensitivity(s) = &block.kind {
+            factors.push(format!("{} {} design rows", s.design.len(), s.design.method));
+        }
         writeln!(
             out,
             "\nblock `{}` (line {}): {} runs from index {}{}",
@@ -192,7 +198,30 @@ pub fn describe_plan(sweep: &Sweep, show: usize) -> Result<String> {
         }
         if let BlockKind::Random(r) = &block.kind {
             writeln!(out, "  design {}, seed {}", r.design, r.seed)?;
-            for a in &r.axes {
+        }
+        if let BlockKind::Sensitivity(s) = &block.kind {
+            let d = &s.design;
+            match d.method {
+                Method::Saltelli => writeln!(
+                    out,
+                    "  sensitivity saltelli, N = {}, {} rows per sample{}, seed {}",
+                    d.samples,
+                    d.rows_per_sample(),
+                    if d.second_order { " (with S2)" } else { "" },
+                    d.seed
+                )?,
+                Method::Morris => writeln!(
+                    out,
+                    "  sensitivity morris, {} trajectories, {} levels, Δ = {}, seed {}",
+                    d.samples,
+                    d.levels,
+                    d.delta(),
+                    d.seed
+                )?,
+            }
+        }
+        {
+            for a in block.kind.sampled_axes() {
                 let shown = match &a.distribution {
                     Distribution::Uniform { low, high } => format!("uniform [{low}, {high}]"),
                     Distribution::LogUniform { low, high } => format!("log-uniform [{low}, {high}]"),
