@@ -16,7 +16,7 @@ fn names<T: Named>() -> PossibleValuesParser {
 /// Batch experiments on fault-tolerant trajectory tracking of a differential-drive robot:
 /// single runs, parameter sweeps on all cores, results as Parquet tables.
 #[derive(Debug, Parser)]
-#[command(name = "wmr", version, about, max_term_width = 100)]
+#[command(name = "wmr", version, max_term_width = 100)]
 pub struct Cli {
     /// What to do.
     #[command(subcommand)]
