@@ -64,6 +64,11 @@ def same_values(what: str, left, right) -> None:
         if name in IGNORED:
             continue
         a, b = plain(left.column(name)), plain(right.column(name))
+        if a.null_count == len(a) and b.null_count == len(b):
+            # A column null in every row (the design columns of an ordinary sweep) comes
+            # back from a pandas round trip with another type (null, float64): nothing to
+            # compare.
+            continue
         check(a.type == b.type, f"{what}: column {name} has type {a.type}, expected {b.type}")
         check(
             a.is_null().to_pylist() == b.is_null().to_pylist(),
