@@ -1,11 +1,14 @@
 //! The analysis commands on hand-made tables and on real sweeps: reading a table back,
 //! `best`, and (through the binary) their output and errors.
 
+mod support;
+
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use serde_json::{Value, json};
+use support::{stderr, stdout};
 use wmr_model::Metrics;
 use wmr_runner::output::{ParamColumn, ParamKind, ResultRow, ResultsWriter};
 use wmr_runner::query::{BestQuery, Excluded, Filter, QueryError, best};
@@ -16,19 +19,8 @@ fn wmr(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).output().expect("the binary runs")
 }
 
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("wmr-analysis-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    support::scratch("analysis", name)
 }
 
 /// One hand-made row: preset, trajectory, α, status and `ise_x_post` (the other

@@ -2,6 +2,8 @@
 //! binary, the indices read back as JSON and checked against the library's estimators
 //! on the table's own rows, and the rules for diverged runs.
 
+mod support;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -14,10 +16,7 @@ fn wmr(args: &[&str]) -> Output {
 }
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("wmr-answers-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    support::scratch("answers", name)
 }
 
 fn sweep(dir: &Path, text: &str) -> PathBuf {

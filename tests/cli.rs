@@ -1,5 +1,7 @@
-//! The `wmr` binary driven as a user would: single runs, sweeps, dry runs, bad input,
-//! and an interrupted sweep.
+//! The `wmr` binary driven as a user would: single runs, sweeps, dry runs, plots and bad
+//! input (interruptions are in `reliability.rs`).
+
+mod support;
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -7,25 +9,15 @@ use std::process::{Command, Output};
 
 use parquet::file::reader::{FileReader, SerializedFileReader};
 use serde_json::Value;
+use support::{stderr, stdout};
 use wmr_model::METRICS;
 
 fn wmr(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).output().expect("the binary runs")
 }
 
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("wmr-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    support::scratch("cli", name)
 }
 
 /// A case of the golden file and the file's relative tolerance.

@@ -3,6 +3,8 @@
 //! an uninterrupted one. The tests wait for observable states (journal parts on disk, the
 //! lock file's pid), not for fixed times, before they interrupt.
 
+mod support;
+
 use std::collections::HashMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -11,6 +13,7 @@ use std::time::{Duration, Instant};
 
 use arrow_array::{Array, RecordBatch};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use support::stderr;
 
 fn wmr() -> Command {
     Command::new(env!("CARGO_BIN_EXE_wmr"))
@@ -20,15 +23,8 @@ fn run(args: &[&str]) -> Output {
     wmr().args(args).output().expect("the binary runs")
 }
 
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("wmr-rel-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    support::scratch("rel", name)
 }
 
 /// 240 default-length fractional and integral runs: a few seconds on two threads, long

@@ -2,6 +2,8 @@
 //! the table of one process, the split follows the cost model, Slurm's array variables
 //! choose the shard, and `wmr merge` refuses what is incomplete or inconsistent.
 
+mod support;
+
 use std::collections::HashMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -11,6 +13,7 @@ use std::time::{Duration, Instant};
 use arrow_array::{Array, RecordBatch};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde_json::Value;
+use support::{stderr, stdout};
 
 /// The variables a Slurm job sets that `wmr sweep` reads; removed from every child so
 /// that a test run inside a job is not steered by it.
@@ -32,19 +35,8 @@ fn wmr() -> Command {
     command
 }
 
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("wmr-shards-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    support::scratch("shards", name)
 }
 
 /// 240 default-length runs, integral and fractional: about two seconds on one thread.
