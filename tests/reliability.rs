@@ -5,15 +5,12 @@
 
 mod support;
 
-use std::collections::HashMap;
-use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use arrow_array::{Array, RecordBatch};
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use support::stderr;
+use arrow_array::Array;
+use support::{Columns, dictionary_strings, journal_parts, read_columns, stderr};
 
 fn wmr() -> Command {
     Command::new(env!("CARGO_BIN_EXE_wmr"))
@@ -60,20 +57,6 @@ fn start(args: &[String]) -> Child {
     wmr().args(args).stderr(Stdio::piped()).stdout(Stdio::null()).spawn().unwrap()
 }
 
-/// Journal parts on disk (excluding temporary files).
-fn parts(out: &Path) -> usize {
-    std::fs::read_dir(out.join(".journal"))
-        .map(|d| {
-            d.flatten()
-                .filter(|e| {
-                    let n = e.file_name().to_string_lossy().into_owned();
-                    n.starts_with("part-") && n.ends_with(".parquet")
-                })
-                .count()
-        })
-        .unwrap_or(0)
-}
-
 /// Waits (up to a minute) until `ready` holds, or the child ends.
 fn wait_for(child: &mut Child, what: &str, ready: impl Fn() -> bool) {
     let start = Instant::now();
@@ -94,36 +77,11 @@ fn signal(child: &Child, name: &str) {
     assert!(Command::new("kill").args([name, &child.id().to_string()]).status().unwrap().success());
 }
 
-/// The columns of a table, by name.
-type Columns = Vec<(String, std::sync::Arc<dyn Array>)>;
-
-/// Every column of a table, the file's key-value metadata.
-fn read(path: &Path) -> (Columns, HashMap<String, String>) {
-    let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path).unwrap()).unwrap();
-    let kv: HashMap<String, String> = builder
-        .metadata()
-        .file_metadata()
-        .key_value_metadata()
-        .into_iter()
-        .flatten()
-        .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
-        .collect();
-    let schema = builder.schema().clone();
-    let batches: Vec<RecordBatch> = builder.build().unwrap().map(Result::unwrap).collect();
-    let columns = (0..schema.fields().len())
-        .map(|c| {
-            let parts: Vec<&dyn Array> = batches.iter().map(|b| b.column(c).as_ref()).collect();
-            (schema.field(c).name().clone(), arrow_select::concat::concat(&parts).unwrap())
-        })
-        .collect();
-    (columns, kv)
-}
-
 /// Asserts two tables hold the same rows with bit-identical values, apart from the
 /// wall time of each run.
 fn assert_same_table(a: &Path, b: &Path) {
-    let (left, _) = read(a);
-    let (right, _) = read(b);
+    let (left, _, _) = read_columns(a);
+    let (right, _, _) = read_columns(b);
     let names = |t: &Columns| t.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
     assert_eq!(names(&left), names(&right));
     for ((name, x), (_, y)) in left.iter().zip(&right) {
@@ -159,17 +117,17 @@ fn kill_9_at_several_points_then_resume_gives_the_uninterrupted_table() {
     // 2. After the first durable part, 3. after several more: each time resumed.
     for after in [1, 4] {
         let mut child = start(if out.join(".journal").exists() { &resume } else { &args });
-        wait_for(&mut child, "journal parts", || parts(&out) >= after);
+        wait_for(&mut child, "journal parts", || journal_parts(&out) >= after);
         child.kill().unwrap(); // SIGKILL: no handler runs
         child.wait().unwrap();
-        assert!(!out.join("runs.parquet").exists() || parts(&out) > 0);
+        assert!(!out.join("runs.parquet").exists() || journal_parts(&out) > 0);
     }
     // The lock of a killed sweep does not block its resume.
     let o = wmr().args(&resume).output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(!out.join(".journal").exists(), "a completed sweep removes its journal");
     assert_same_table(&want, &out.join("runs.parquet"));
-    let (_, kv) = read(&out.join("runs.parquet"));
+    let (_, kv, _) = read_columns(&out.join("runs.parquet"));
     assert_eq!(kv["wmr.status"], "complete");
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -183,7 +141,7 @@ fn sigint_and_sigterm_stop_promptly_mark_the_table_and_resume_exactly() {
         let out = dir.join(format!("out{name}"));
         let args = sweep_args(&spec, &out);
         let mut child = start(&args);
-        wait_for(&mut child, "a journal part", || parts(&out) >= 1);
+        wait_for(&mut child, "a journal part", || journal_parts(&out) >= 1);
         signal(&child, name);
         let o = child.wait_with_output().unwrap();
         assert_eq!(o.status.code(), Some(130), "{name}: {}", stderr(&o));
@@ -191,7 +149,7 @@ fn sigint_and_sigterm_stop_promptly_mark_the_table_and_resume_exactly() {
         let command = format!("wmr sweep {} --out {} --resume", spec.display(), out.display());
         assert!(text.contains(&format!("continue with: {command}")), "{name}: {text}");
         // The interrupted table is readable and says what it is.
-        let (columns, kv) = read(&out.join("runs.parquet"));
+        let (columns, kv, _) = read_columns(&out.join("runs.parquet"));
         assert_eq!(kv["wmr.status"], "interrupted", "{name}");
         let manifest: serde_json::Value = serde_json::from_str(&kv["wmr.manifest"]).unwrap();
         assert_eq!((manifest["status"].as_str(), manifest["interrupted"].as_bool()), (Some("interrupted"), Some(true)));
@@ -214,7 +172,7 @@ fn a_damaged_journal_part_is_discarded_and_its_runs_recomputed() {
     let out = dir.join("out");
     let args = sweep_args(&spec, &out);
     let mut child = start(&args);
-    wait_for(&mut child, "journal parts", || parts(&out) >= 3);
+    wait_for(&mut child, "journal parts", || journal_parts(&out) >= 3);
     child.kill().unwrap();
     child.wait().unwrap();
     let mut names: Vec<PathBuf> = std::fs::read_dir(out.join(".journal"))
@@ -256,7 +214,7 @@ fn a_second_sweep_into_a_busy_folder_is_refused_at_once_with_the_holders_pid() {
     assert!(text.contains(&format!("is in use by another wmr process (pid {}", first.id())), "{text}");
     let o = first.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
-    let (columns, kv) = read(&out.join("runs.parquet"));
+    let (columns, kv, _) = read_columns(&out.join("runs.parquet"));
     assert_eq!((columns[0].1.len(), kv["wmr.status"].as_str()), (240, "complete"));
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -278,7 +236,7 @@ fn an_interrupted_forced_sweep_leaves_the_old_table_untouched_and_resumable() {
     let mut forced = args.clone();
     forced.extend(["--force".into(), "--set".into(), "solver.duration=20".into()]);
     let mut child = start(&forced);
-    wait_for(&mut child, "journal parts", || parts(&out) >= 2);
+    wait_for(&mut child, "journal parts", || journal_parts(&out) >= 2);
     child.kill().unwrap();
     child.wait().unwrap();
     assert_eq!(std::fs::read(out.join("runs.parquet")).unwrap(), before, "the old table is untouched");
@@ -294,7 +252,7 @@ fn an_interrupted_forced_sweep_leaves_the_old_table_untouched_and_resumable() {
     resume.push("--resume".into());
     let o = wmr().args(&resume).output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
-    let (columns, kv) = read(&out.join("runs.parquet"));
+    let (columns, kv, _) = read_columns(&out.join("runs.parquet"));
     let end = columns.iter().find(|(n, _)| n == "end_time").unwrap().1.clone();
     let end = end.as_any().downcast_ref::<arrow_array::Float64Array>().unwrap();
     assert!(end.iter().all(|t| t == Some(20.0)), "every row is of the forced sweep");
@@ -348,9 +306,9 @@ fn time_limits_and_step_budgets_make_timeout_rows_that_retry_recomputes() {
     let o = wmr().args(&args).output().unwrap();
     assert_eq!(o.status.code(), Some(1), "timeout rows make exit code 1: {}", stderr(&o));
     let status = |out: &Path| -> Vec<String> {
-        let (columns, _) = read(&out.join("runs.parquet"));
+        let (columns, _, _) = read_columns(&out.join("runs.parquet"));
         let s = columns.iter().find(|(n, _)| n == "status").unwrap().1.clone();
-        arrow_cast_strings(s.as_ref())
+        dictionary_strings(s.as_ref())
     };
     assert_eq!(status(&out), ["ok", "ok", "timeout"]);
     let mut retry = sweep_args(&spec, &out);
@@ -370,13 +328,6 @@ fn time_limits_and_step_budgets_make_timeout_rows_that_retry_recomputes() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert_eq!(status(&slow), ["timeout"]);
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-fn arrow_cast_strings(array: &dyn Array) -> Vec<String> {
-    use arrow_array::cast::AsArray;
-    let dict = array.as_dictionary::<arrow_array::types::Int32Type>();
-    let values = dict.values().as_string::<i32>();
-    dict.keys().iter().map(|k| values.value(k.unwrap() as usize).to_owned()).collect()
 }
 
 #[test]

@@ -5,15 +5,13 @@
 mod support;
 
 use std::collections::HashMap;
-use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use arrow_array::{Array, RecordBatch};
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use arrow_array::Array;
 use serde_json::Value;
-use support::{stderr, stdout};
+use support::{Columns, journal_parts, read_columns, stderr, stdout};
 
 /// The variables a Slurm job sets that `wmr sweep` reads; removed from every child so
 /// that a test run inside a job is not steered by it.
@@ -75,33 +73,8 @@ fn assert_ok(o: &Output) {
     assert!(o.status.success(), "exit {:?}: {}", o.status.code(), stderr(o));
 }
 
-/// The columns of a table, by name.
-type Columns = Vec<(String, std::sync::Arc<dyn Array>)>;
-
-/// Every column of a table, the file's key-value metadata, the Arrow schema's metadata.
-fn read(path: &Path) -> (Columns, HashMap<String, String>, HashMap<String, String>) {
-    let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path).unwrap()).unwrap();
-    let kv: HashMap<String, String> = builder
-        .metadata()
-        .file_metadata()
-        .key_value_metadata()
-        .into_iter()
-        .flatten()
-        .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
-        .collect();
-    let schema = builder.schema().clone();
-    let batches: Vec<RecordBatch> = builder.build().unwrap().map(Result::unwrap).collect();
-    let columns = (0..schema.fields().len())
-        .map(|c| {
-            let parts: Vec<&dyn Array> = batches.iter().map(|b| b.column(c).as_ref()).collect();
-            (schema.field(c).name().clone(), arrow_select::concat::concat(&parts).unwrap())
-        })
-        .collect();
-    (columns, kv, schema.metadata().clone().into())
-}
-
 fn indices(path: &Path) -> Vec<u64> {
-    let (columns, _, _) = read(path);
+    let (columns, _, _) = read_columns(path);
     let index = columns.iter().find(|(n, _)| n == "index").unwrap().1.clone();
     index.as_any().downcast_ref::<arrow_array::UInt64Array>().unwrap().values().to_vec()
 }
@@ -109,8 +82,8 @@ fn indices(path: &Path) -> Vec<u64> {
 /// Asserts two tables hold the same rows with bit-identical values (and the same column
 /// types), apart from the wall time of each run, and the same metadata keys.
 fn assert_same_table(a: &Path, b: &Path) {
-    let (left, left_kv, left_meta) = read(a);
-    let (right, right_kv, right_meta) = read(b);
+    let (left, left_kv, left_meta) = read_columns(a);
+    let (right, right_kv, right_meta) = read_columns(b);
     let names = |t: &Columns| t.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
     assert_eq!(names(&left), names(&right));
     for ((name, x), (_, y)) in left.iter().zip(&right) {
@@ -380,7 +353,7 @@ fn merge_names_the_missing_runs_and_the_shards_to_rerun() {
 
     let o = merge(&out, &["--allow-missing"]);
     assert_ok(&o);
-    let (columns, kv, _) = read(&out.join("runs.parquet"));
+    let (columns, kv, _) = read_columns(&out.join("runs.parquet"));
     assert_eq!(kv["wmr.status"], "interrupted");
     assert_eq!(columns[0].1.len() as u64, 240 - (end - first));
     let m = manifest(&out.join("manifest.json"));
@@ -447,20 +420,6 @@ fn copy_dir(from: &Path, to: &Path) {
     }
 }
 
-/// Journal parts of a shard on disk.
-fn parts(shard: &Path) -> usize {
-    std::fs::read_dir(shard.join(".journal"))
-        .map(|d| {
-            d.flatten()
-                .filter(|e| {
-                    let n = e.file_name().to_string_lossy().into_owned();
-                    n.starts_with("part-") && n.ends_with(".parquet")
-                })
-                .count()
-        })
-        .unwrap_or(0)
-}
-
 fn wait_for(child: &mut Child, what: &str, ready: impl Fn() -> bool) {
     let start = Instant::now();
     while !ready() {
@@ -485,7 +444,7 @@ fn a_killed_or_stopped_shard_resumes_and_merges_exactly() {
 
     // SIGKILL once parts are durable: no table, only the journal.
     let mut child = wmr().args(sweep_args(&spec, &out, &["--shard", "2/3"])).stderr(Stdio::null()).spawn().unwrap();
-    wait_for(&mut child, "journal parts", || parts(&shard) >= 2);
+    wait_for(&mut child, "journal parts", || journal_parts(&shard) >= 2);
     // While it runs: reported as running, not to be rerun, and never merged.
     let o = merge(&out, &["--check"]);
     assert_eq!(o.status.code(), Some(1));
@@ -509,14 +468,14 @@ fn a_killed_or_stopped_shard_resumes_and_merges_exactly() {
     // table, and the command that continues it.
     let mut child =
         wmr().args(sweep_args(&spec, &out, &["--shard", "2/3", "--resume"])).stderr(Stdio::piped()).spawn().unwrap();
-    let before = parts(&shard);
-    wait_for(&mut child, "a new journal part", || parts(&shard) > before || parts(&shard) >= 3);
+    let before = journal_parts(&shard);
+    wait_for(&mut child, "a new journal part", || journal_parts(&shard) > before || journal_parts(&shard) >= 3);
     assert!(Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap().success());
     let o = child.wait_with_output().unwrap();
     assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
     let command = format!("continue with: wmr sweep {} --out {} --shard 2/3 --resume", spec.display(), out.display());
     assert!(stderr(&o).contains(&command), "{}", stderr(&o));
-    let (_, kv, _) = read(&shard.join("runs.parquet"));
+    let (_, kv, _) = read_columns(&shard.join("runs.parquet"));
     assert_eq!(kv["wmr.status"], "interrupted");
     let o = merge(&out, &["--check"]);
     assert_eq!(o.status.code(), Some(1));
@@ -524,7 +483,7 @@ fn a_killed_or_stopped_shard_resumes_and_merges_exactly() {
     // A table of what is there: the interrupted shard's finished rows included.
     assert_ok(&merge(&out, &["--allow-missing"]));
     let partial = indices(&shard.join("runs.parquet")).len();
-    let (_, kv, _) = read(&out.join("runs.parquet"));
+    let (_, kv, _) = read_columns(&out.join("runs.parquet"));
     assert_eq!(kv["wmr.status"], "interrupted");
     let plan = manifest(&out.join("shards/plan.json"));
     let second = plan["ranges"][1][1].as_u64().unwrap() - plan["ranges"][1][0].as_u64().unwrap();

@@ -1,6 +1,8 @@
 //! End-to-end checks of the sweep engine through the library: determinism across thread
 //! counts, and the Parquet round trip (schema, row count, values equal to single runs).
 
+mod support;
+
 use std::collections::HashMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -188,17 +190,11 @@ fn parquet_round_trip_matches_single_runs() {
         "every row shows the value it ran with"
     );
     let status = table.column_by_name("status").unwrap();
-    let status = arrow_cast_dictionary_strings(status.as_ref());
+    let status = support::dictionary_strings(status.as_ref());
     assert_eq!(status[25], "diverged");
     assert_eq!(status[0], "ok");
     assert!(col("ise_x").is_null(25));
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-fn arrow_cast_dictionary_strings(array: &dyn Array) -> Vec<String> {
-    let dict = array.as_dictionary::<arrow_array::types::Int32Type>();
-    let values = dict.values().as_string::<i32>();
-    dict.keys().iter().map(|k| values.value(k.unwrap() as usize).to_owned()).collect()
 }
 
 #[test]

@@ -3,6 +3,7 @@
 
 #![allow(dead_code)]
 
+use std::collections::HashMap;
 use std::path::PathBuf;
 use std::process::Output;
 
@@ -23,4 +24,53 @@ pub fn scratch(area: &str, name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
+}
+
+/// The columns of a table, by name.
+pub type Columns = Vec<(String, std::sync::Arc<dyn arrow_array::Array>)>;
+
+/// Every column of a Parquet table (row groups concatenated), the file's key-value
+/// metadata and the Arrow schema's metadata.
+pub fn read_columns(path: &std::path::Path) -> (Columns, HashMap<String, String>, HashMap<String, String>) {
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(path).unwrap()).unwrap();
+    let kv: HashMap<String, String> = builder
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .into_iter()
+        .flatten()
+        .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
+        .collect();
+    let schema = builder.schema().clone();
+    let batches: Vec<arrow_array::RecordBatch> = builder.build().unwrap().map(Result::unwrap).collect();
+    let columns = (0..schema.fields().len())
+        .map(|c| {
+            let parts: Vec<&dyn arrow_array::Array> = batches.iter().map(|b| b.column(c).as_ref()).collect();
+            (schema.field(c).name().clone(), arrow_select::concat::concat(&parts).unwrap())
+        })
+        .collect();
+    (columns, kv, schema.metadata().clone().into_iter().collect())
+}
+
+/// The values of a dictionary-encoded string column, decoded.
+pub fn dictionary_strings(array: &dyn arrow_array::Array) -> Vec<String> {
+    use arrow_array::cast::AsArray;
+    let dict = array.as_dictionary::<arrow_array::types::Int32Type>();
+    let values = dict.values().as_string::<i32>();
+    dict.keys().iter().map(|k| values.value(k.unwrap() as usize).to_owned()).collect()
+}
+
+/// Journal parts on disk in an output folder (temporary files excluded).
+pub fn journal_parts(out: &std::path::Path) -> usize {
+    std::fs::read_dir(out.join(".journal"))
+        .map(|d| {
+            d.flatten()
+                .filter(|e| {
+                    let n = e.file_name().to_string_lossy().into_owned();
+                    n.starts_with("part-") && n.ends_with(".parquet")
+                })
+                .count()
+        })
+        .unwrap_or(0)
 }
