@@ -426,8 +426,8 @@ pub fn scenario_from_results(args: &RunArgs) -> Result<Scenario> {
         (None, Some(n)) => replay::row_of_index(&table, n)?,
         (None, None) => bail!("--from {}: expected --run-id ID or --index N to choose the run", path.display()),
     };
-    let sweep = replay::sweep_of(&table)?;
-    let rebuilt = replay::scenario_of(&table, &sweep, row)?;
+    let origin = replay::origin_of(&table)?;
+    let rebuilt = replay::scenario_of(&table, &origin, row)?;
     eprintln!(
         "wmr: run #{} ({}) of {}, rebuilt from its sweep file",
         table.index(row),

@@ -399,3 +399,175 @@ pub fn worst(args: WorstArgs) -> Result<ExitCode> {
     }
     Ok(ExitCode::SUCCESS)
 }
+
+/// The crossings on one line of the lattice: the other axes' values, then each
+/// crossing's two values of the last axis and the side below.
+type CrossingLine = (Vec<f64>, Vec<(f64, f64, String)>);
+
+/// The crossings of an explore map along its last axis, as printable records: the
+/// other axes' values, the two values of the last axis the boundary passes between,
+/// and the side below.
+fn crossing_records(explored: &wmr_runner::explore::read::Explored) -> Vec<(Vec<f64>, f64, f64, String)> {
+    let lattice = &explored.map.lattice;
+    let last = lattice.dims() - 1;
+    let (inside, outside) = explored.spec.search.boundary.sides();
+    let mut records: Vec<(Vec<f64>, f64, f64, String)> = explored
+        .map
+        .crossings(last)
+        .into_iter()
+        .map(|(c, i, label)| {
+            let others = (0..last).map(|k| lattice.value(k, c[k])).collect();
+            let below = if label { inside.clone() } else { outside.clone() };
+            (others, lattice.value(last, i), lattice.value(last, i + 1), below)
+        })
+        .collect();
+    records.sort_by(|a, b| {
+        a.0.iter().zip(&b.0).map(|(x, y)| x.total_cmp(y)).find(|o| o.is_ne()).unwrap_or(a.1.total_cmp(&b.1))
+    });
+    records
+}
+
+/// `wmr boundary`.
+pub fn boundary(args: crate::cli::BoundaryArgs) -> Result<ExitCode> {
+    use crate::cli::BoundaryFormat;
+    use wmr_runner::explore::read::read;
+    let table = ResultsTable::open(&args.results)?;
+    let explored = read(&table).map_err(|e| anyhow!(e))?;
+    let search = &explored.spec.search;
+    let lattice = &explored.map.lattice;
+    let dense = lattice.node_count() * search.boundary.runs_per_point() as u64;
+    let grid = explored.map.labels_on(lattice.n);
+    let inside = grid.iter().filter(|l| **l == Some(true)).count();
+    let against = match &args.against {
+        None => None,
+        Some(path) => {
+            let other = ResultsTable::open(path)?;
+            let other = read(&other).map_err(|e| anyhow!(e))?;
+            let agreement = wmr_runner::explore::compare(&explored.map, &other.map)
+                .map_err(|e| anyhow!("{} against {}: {e}", table.display_name(), path.display()))?;
+            Some((path.display().to_string(), other.runs, agreement))
+        }
+    };
+    let crossings = crossing_records(&explored);
+    let axes: Vec<String> = lattice
+        .axes
+        .iter()
+        .map(|a| {
+            format!(
+                "{} [{}, {}]{}",
+                a.path.path(),
+                format_number(a.low),
+                format_number(a.high),
+                if a.log { " log" } else { "" }
+            )
+        })
+        .collect();
+    let names: Vec<String> = lattice.axes.iter().map(|a| a.path.path()).collect();
+    let (inside_name, outside_name) = search.boundary.sides();
+    match args.format {
+        BoundaryFormat::Csv => {
+            let mut header: Vec<String> = names[..names.len() - 1].to_vec();
+            header.extend([
+                format!("{}_low", names[names.len() - 1]),
+                format!("{}_high", names[names.len() - 1]),
+                "below".into(),
+            ]);
+            println!("{}", header.join(","));
+            for (others, lo, hi, below) in &crossings {
+                let mut line: Vec<String> = others.iter().map(|&v| format_number(v)).collect();
+                line.extend([format_number(*lo), format_number(*hi), format!("\"{below}\"")]);
+                println!("{}", line.join(","));
+            }
+        }
+        BoundaryFormat::Json => {
+            let value = json!({
+                "results": table.display_name(),
+                "boundary": search.boundary.describe(),
+                "sides": [inside_name, outside_name],
+                "axes": names,
+                "nodes_per_axis": lattice.n,
+                "runs": explored.runs,
+                "dense_runs": dense,
+                "stop": explored.stop,
+                "generations": explored.generations.iter().map(|(g, p, r)| json!({"generation": g, "points": p, "runs": r})).collect::<Vec<_>>(),
+                "inside_fraction": inside as f64 / grid.len().max(1) as f64,
+                "crossings": crossings.iter().map(|(o, lo, hi, below)| json!({"at": o, "low": num(*lo), "high": num(*hi), "below": below})).collect::<Vec<_>>(),
+                "against": against.as_ref().map(|(p, runs, a)| json!({
+                    "results": p, "runs": runs, "nodes": a.nodes, "differing": a.differing,
+                    "hausdorff_steps": num(a.hausdorff_steps), "steps_per_axis": a.steps_per_axis,
+                })),
+            });
+            println!("{}", serde_json::to_string_pretty(&value)?);
+        }
+        BoundaryFormat::Text => {
+            println!("{}: {}, over {}", table.display_name(), search.boundary.describe(), axes.join(" × "));
+            println!(
+                "  {} runs in {} generations (stopped: {}); {} nodes per axis; a dense grid of this resolution needs {dense} runs ({:.1}× as many)",
+                explored.runs,
+                explored.generations.len(),
+                explored.stop.as_deref().unwrap_or("interrupted"),
+                lattice.n,
+                dense as f64 / explored.runs.max(1) as f64
+            );
+            println!(
+                "  {inside_name}: {:.1} % of the box; {outside_name}: {:.1} %",
+                100.0 * inside as f64 / grid.len().max(1) as f64,
+                100.0 * (grid.len() - inside) as f64 / grid.len().max(1) as f64
+            );
+            if let Some((path, runs, a)) = &against {
+                println!(
+                    "  against {path} ({runs} runs): {} of {} nodes labelled differently ({:.3} %), boundaries at most {} lattice steps apart ({} of each axis range)",
+                    a.differing,
+                    a.nodes,
+                    100.0 * a.differing as f64 / a.nodes.max(1) as f64,
+                    a.hausdorff_steps,
+                    format_number(a.hausdorff_steps / a.steps_per_axis as f64)
+                );
+            }
+            let last = names[names.len() - 1].clone();
+            if crossings.is_empty() {
+                println!("\nno crossing: the box is on one side");
+            } else if lattice.dims() == 1 {
+                println!("\ncrossings of {last}:");
+                for (_, lo, hi, below) in &crossings {
+                    println!("  between {} and {} ({below} below)", format_number(*lo), format_number(*hi));
+                }
+            } else {
+                // Group by the other axes' values; show evenly spaced lines.
+                let mut lines: Vec<CrossingLine> = Vec::new();
+                for (others, lo, hi, below) in &crossings {
+                    match lines.last_mut() {
+                        Some((o, list)) if o == others => list.push((*lo, *hi, below.clone())),
+                        _ => lines.push((others.clone(), vec![(*lo, *hi, below.clone())])),
+                    }
+                }
+                lines.sort_by(|a, b| {
+                    a.0.iter()
+                        .zip(&b.0)
+                        .map(|(x, y)| x.total_cmp(y))
+                        .find(|o| o.is_ne())
+                        .unwrap_or(std::cmp::Ordering::Equal)
+                });
+                let shown = args.lines.max(1).min(lines.len());
+                println!(
+                    "\ncrossings of {last} ({shown} of the {} lines that cross; --format csv for all):",
+                    lines.len()
+                );
+                for k in 0..shown {
+                    let (others, list) = &lines[k * (lines.len() - 1) / (shown - 1).max(1)];
+                    let at: Vec<String> = names[..names.len() - 1]
+                        .iter()
+                        .zip(others)
+                        .map(|(n, v)| format!("{n} = {}", format_number(*v)))
+                        .collect();
+                    let spans: Vec<String> = list
+                        .iter()
+                        .map(|(lo, hi, below)| format!("{}…{} ({below} below)", format_number(*lo), format_number(*hi)))
+                        .collect();
+                    println!("  {}: {}", at.join(", "), spans.join("; "));
+                }
+            }
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

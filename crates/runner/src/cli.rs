@@ -54,6 +54,13 @@ pub enum Command {
     /// The admissible fault that maximises a metric for each controller (Nelder–Mead
     /// with restarts within bounds), every evaluation written to a results table.
     Worst(WorstArgs),
+    /// Find where a boundary lies in one to three parameters (a status change, a metric
+    /// threshold, one controller's advantage over another) by adaptive refinement, every
+    /// run written to a results table; resumable like a sweep.
+    Explore(ExploreArgs),
+    /// Show the boundary an explore table found (crossings per axis line), or compare it
+    /// with another explore table of the same box (e.g. a dense grid).
+    Boundary(BoundaryArgs),
 }
 
 /// Arguments of `wmr run`.
@@ -398,4 +405,86 @@ pub struct WorstArgs {
     /// Worker threads [default: one per core].
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+}
+
+/// Arguments of `wmr explore`.
+#[derive(Debug, Args)]
+pub struct ExploreArgs {
+    /// An explore file: `name`, scenario values in `[base]`, and an `[explore]` table
+    /// (boundary, initial, levels, budget, halo, `[explore.axes]`); see docs/explore.md.
+    pub spec: PathBuf,
+    /// Nodes per axis of the initial grid (overrides the file) [default: 9].
+    #[arg(long, value_name = "N")]
+    pub initial: Option<usize>,
+    /// Refinement levels (overrides the file); `--levels 0` evaluates the initial grid
+    /// only, a dense grid [default: 4].
+    #[arg(long, value_name = "L")]
+    pub levels: Option<u32>,
+    /// The most runs (overrides the file) [default: 100000].
+    #[arg(long, value_name = "N")]
+    pub budget: Option<usize>,
+    /// Also refine the cells touching a crossed cell (overrides the file).
+    #[arg(long, conflicts_with = "no_halo")]
+    pub halo: bool,
+    /// Refine only the crossed cells (overrides the file).
+    #[arg(long)]
+    pub no_halo: bool,
+    /// Set a scenario parameter (repeatable), after the file's `[base]`.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub set: Vec<String>,
+    /// Output folder [default: results/NAME, NAME from the file].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Worker threads [default: one per core].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Start over in a folder that holds a table or an interrupted search (the old table
+    /// stays until the new search completes); with --resume, resume despite a changed
+    /// file, flags or build.
+    #[arg(long)]
+    pub force: bool,
+    /// Continue the interrupted search in the output folder: nothing that finished is
+    /// computed again.
+    #[arg(long)]
+    pub resume: bool,
+    /// Wall-clock limit of one run in seconds: a longer run becomes a `timeout` row.
+    #[arg(long, value_name = "SECONDS", value_parser = positive_seconds)]
+    pub run_timeout: Option<f64>,
+    /// Step budget of one run: a run of more steps becomes a `timeout` row unsimulated.
+    #[arg(long, value_name = "STEPS")]
+    pub max_steps: Option<usize>,
+    /// Make finished rows durable (fsynced in the journal) at least this often, in seconds.
+    #[arg(long, value_name = "SECONDS", default_value_t = 2.0, value_parser = positive_seconds)]
+    pub durable_every: f64,
+}
+
+/// Arguments of `wmr boundary`.
+#[derive(Debug, Args)]
+pub struct BoundaryArgs {
+    /// A results folder (or runs.parquet) written by `wmr explore`.
+    pub results: PathBuf,
+    /// Another explore table of the same axes and ranges (nested lattices): how far the
+    /// two boundaries are apart.
+    #[arg(long, value_name = "RESULTS")]
+    pub against: Option<PathBuf>,
+    /// Crossings printed per axis at most (evenly spaced lines; all with --format csv).
+    #[arg(long, value_name = "N", default_value_t = 17)]
+    pub lines: usize,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = BoundaryFormat::Text)]
+    pub format: BoundaryFormat,
+}
+
+/// Output formats of `wmr boundary`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BoundaryFormat {
+    /// A summary and the crossings along each axis line.
+    Text,
+    /// The summary and every crossing as JSON.
+    Json,
+    /// Every crossing, one per line.
+    Csv,
 }

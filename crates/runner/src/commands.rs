@@ -34,6 +34,8 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Merge(args) => crate::merge_command::merge(args),
         Command::Sensitivity(args) => crate::answers::sensitivity(args),
         Command::Worst(args) => crate::answers::worst(args),
+        Command::Explore(args) => crate::explore_command::explore(args),
+        Command::Boundary(args) => crate::answers::boundary(args),
     }
 }
 

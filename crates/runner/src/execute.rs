@@ -1,4 +1,4 @@
-//! Parallel execution of a sweep: runs are simulated on a rayon pool, taken in index
+//! Parallel execution of a sweep (or any numbered list of [`Runs`]): runs are simulated on a rayon pool, taken in index
 //! order by the workers, and handed, in index order, to one [`RowSink`]. The parallel
 //! part is pure; only the calling thread writes. Progress is reported as events to a
 //! [`Progress`] on the calling thread; how it looks is the binary's business.
@@ -129,17 +129,40 @@ pub fn run_one(
     })
 }
 
+/// A numbered list of runs that [`execute_runs`] can run: a sweep, or one generation
+/// of an adaptive search.
+pub trait Runs: Sync {
+    /// The number of runs (positions `0..len()`).
+    fn len(&self) -> usize;
+    /// True when there are no runs.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// The row of the run at `position`; `None` if it was interrupted.
+    fn run(&self, position: usize, workspace: &mut Workspace, limits: Limits<'_>) -> Option<ResultRow>;
+}
+
+/// The runs of a sweep, with its parameter columns.
+struct SweepRuns<'a> {
+    sweep: &'a Sweep,
+    columns: &'a [ParamColumn],
+}
+
+impl Runs for SweepRuns<'_> {
+    fn len(&self) -> usize {
+        self.sweep.len()
+    }
+
+    fn run(&self, position: usize, workspace: &mut Workspace, limits: Limits<'_>) -> Option<ResultRow> {
+        run_one(self.sweep, self.columns, position, workspace, limits)
+    }
+}
+
 /// How far ahead of the writer a worker may start runs (bounds the reorder buffer).
 const WINDOW: usize = 4096;
 
 /// Runs the scenarios of `sweep` (every index of `0..len()` that `options.todo`
-/// accepts), handing each finished run's row to `sink`.
-///
-/// Workers take indices in increasing order from a shared counter and the writer hands
-/// rows to the sink in index order as they complete. Once `stop` is set no new run
-/// starts and the runs in flight are abandoned within [`wmr_model::GUARD_INTERVAL`]
-/// steps (they are recomputed on resume); every run that did finish is still handed to
-/// the sink, the ones after an abandoned run out of order at the end.
+/// accepts), handing each finished run's row to `sink`; see [`execute_runs`].
 pub fn execute(
     sweep: &Sweep,
     columns: &[ParamColumn],
@@ -148,9 +171,27 @@ pub fn execute(
     stop: &AtomicBool,
     progress: &mut dyn Progress,
 ) -> anyhow::Result<Summary> {
+    execute_runs(&SweepRuns { sweep, columns }, sink, options, stop, progress)
+}
+
+/// Runs every position of `runs` that `options.todo` accepts, handing each finished
+/// run's row to `sink`.
+///
+/// Workers take positions in increasing order from a shared counter and the writer hands
+/// rows to the sink in index order as they complete. Once `stop` is set no new run
+/// starts and the runs in flight are abandoned within [`wmr_model::GUARD_INTERVAL`]
+/// steps (they are recomputed on resume); every run that did finish is still handed to
+/// the sink, the ones after an abandoned run out of order at the end.
+pub fn execute_runs(
+    runs: &dyn Runs,
+    sink: &mut dyn RowSink,
+    options: ExecuteOptions<'_>,
+    stop: &AtomicBool,
+    progress: &mut dyn Progress,
+) -> anyhow::Result<Summary> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(options.threads).build()?;
     let threads = pool.current_num_threads();
-    let all = sweep.len();
+    let all = runs.len();
     let todo = |i: usize| options.todo.is_none_or(|f| f(i));
     let total = match options.todo {
         None => all,
@@ -192,7 +233,7 @@ pub fn execute(
                                 }
                                 std::thread::sleep(Duration::from_millis(1));
                             }
-                            let Some(row) = run_one(sweep, columns, i, &mut workspace, limits) else { return };
+                            let Some(row) = runs.run(i, &mut workspace, limits) else { return };
                             if tx.send((i, row)).is_err() {
                                 return;
                             }

@@ -1041,6 +1041,18 @@ impl Journal {
         })
     }
 
+    /// Hands the winning row of every index that is done to `emit`, in batches sorted by
+    /// index, with the columns of `schema` (a part with other columns is an error).
+    /// Parts are trusted here, as in [`finalize`](Self::finalize). Returns the number
+    /// of rows.
+    pub fn read(&self, schema: &SchemaRef, emit: impl FnMut(RecordBatch) -> Result<()>) -> Result<u64> {
+        let shared = &self.shared;
+        let mut state = shared.lock();
+        shared.compact(&mut state, Compaction::default())?;
+        let (live, _) = split_superseded(list(&shared.dir)?.parts);
+        merge(&live, shared.runs, Some(schema.fields()), emit)
+    }
+
     /// Deletes the journal folder (atomically: it is renamed aside first).
     pub fn remove(self) -> Result<()> {
         let _state = self.shared.lock();

@@ -32,6 +32,7 @@ pub mod baseline;
 pub mod compare;
 pub mod cost;
 pub mod execute;
+pub mod explore;
 pub mod journal;
 pub mod lock;
 pub mod manifest;

@@ -10,6 +10,7 @@ mod analysis;
 mod answers;
 mod cli;
 mod commands;
+mod explore_command;
 mod merge_command;
 mod progress;
 mod sweep_command;

@@ -90,16 +90,53 @@ pub fn sweep_of(table: &ResultsTable) -> Result<Sweep, ReplayError> {
     sweep.with_overrides(overrides).map_err(|e| spec_error(e.to_string()))
 }
 
+/// What a table's scenarios are rebuilt from: its sweep file, or (for a table of
+/// `wmr explore`) the search's base scenario with the row's parameter columns.
+#[derive(Debug, Clone)]
+pub enum Origin {
+    /// A sweep: a row's scenario is the sweep's scenario of the row's index.
+    Sweep(Box<Sweep>),
+    /// An adaptive search: a row's scenario is the base with the row's axis values and
+    /// preset.
+    Explore(Box<crate::explore::file::ExploreSpec>),
+}
+
+/// What the scenarios of `table` are rebuilt from.
+pub fn origin_of(table: &ResultsTable) -> Result<Origin, ReplayError> {
+    if table.manifest.raw["kind"].as_str() == Some("explore") {
+        let explored = crate::explore::read::read(table)
+            .map_err(|message| ReplayError::Spec { table: table.display_name(), message })?;
+        return Ok(Origin::Explore(Box::new(explored.spec)));
+    }
+    sweep_of(table).map(|s| Origin::Sweep(Box::new(s)))
+}
+
 /// The scenario of row `row` of `table`, rebuilt and checked against the row's run id.
-pub fn scenario_of(table: &ResultsTable, sweep: &Sweep, row: usize) -> Result<Scenario, ReplayError> {
+pub fn scenario_of(table: &ResultsTable, origin: &Origin, row: usize) -> Result<Scenario, ReplayError> {
     let index = table.index(row);
     let expected = table.run_id(row).to_owned();
     let mismatch =
         |found: String| ReplayError::Mismatch { table: table.display_name(), index, expected: expected.clone(), found };
-    if index as usize >= sweep.len() {
-        return Err(mismatch(format!("nothing (the sweep has {} runs)", sweep.len())));
-    }
-    let scenario = sweep.scenario(index as usize).map_err(|e| mismatch(format!("an invalid scenario ({e})")))?;
+    let scenario = match origin {
+        Origin::Sweep(sweep) => {
+            if index as usize >= sweep.len() {
+                return Err(mismatch(format!("nothing (the sweep has {} runs)", sweep.len())));
+            }
+            sweep.scenario(index as usize).map_err(|e| mismatch(format!("an invalid scenario ({e})")))?
+        }
+        Origin::Explore(spec) => {
+            let mut items: Vec<String> = Vec::new();
+            for (column, path) in &table.manifest.parameter_columns {
+                if let Some(v) = table.float(column).and_then(|c| c[row]) {
+                    items.push(format!("{path}={v:?}"));
+                }
+            }
+            items.push(format!("preset={}", table.text_at("preset", row)));
+            let overrides =
+                crate::scenario::parse_overrides(&items).map_err(|e| mismatch(format!("an invalid scenario ({e})")))?;
+            spec.base.with(&overrides).map_err(|e| mismatch(format!("an invalid scenario ({e})")))?
+        }
+    };
     let found = scenario.run_id();
     if found != expected {
         return Err(mismatch(found));

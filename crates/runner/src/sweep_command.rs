@@ -124,7 +124,7 @@ pub fn sweep(args: SweepArgs) -> Result<ExitCode> {
 }
 
 /// Creates `dir` and its missing parents; returns the topmost folder it created.
-fn create_folder(dir: &Path) -> Result<Option<PathBuf>> {
+pub(crate) fn create_folder(dir: &Path) -> Result<Option<PathBuf>> {
     let mut top = None;
     let mut probe = Some(dir);
     while let Some(p) = probe {
@@ -142,7 +142,7 @@ fn create_folder(dir: &Path) -> Result<Option<PathBuf>> {
 }
 
 /// Removes `dir` up to `top` if it holds nothing but the lock file.
-fn remove_if_unused(dir: &Path, top: &Path) {
+pub(crate) fn remove_if_unused(dir: &Path, top: &Path) {
     let only_lock = std::fs::read_dir(dir)
         .map(|entries| entries.flatten().all(|e| e.file_name() == wmr_runner::lock::LOCK_FILE))
         .unwrap_or(false);
@@ -171,7 +171,7 @@ pub fn table_status(path: &Path) -> Result<String> {
 }
 
 /// The manifest embedded in a table (`null` when it has none).
-fn table_manifest(path: &Path) -> Result<Value> {
+pub(crate) fn table_manifest(path: &Path) -> Result<Value> {
     let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
     let reader = SerializedFileReader::new(file).with_context(|| format!("cannot read {}", path.display()))?;
     let text = reader

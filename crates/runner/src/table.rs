@@ -310,7 +310,9 @@ pub struct ResultsTable {
     rows: usize,
 }
 
-fn text_values(array: &ArrayRef) -> Option<Vec<Option<String>>> {
+/// The strings of a text column (plain, large, view or dictionary-encoded); `None` for
+/// another type.
+pub fn text_values(array: &ArrayRef) -> Option<Vec<Option<String>>> {
     let plain = |s: &StringArray| (0..s.len()).map(|i| s.is_valid(i).then(|| s.value(i).to_owned())).collect();
     match array.data_type() {
         DataType::Utf8 => Some(plain(array.as_string::<i32>())),

@@ -13,6 +13,8 @@
 //!   per controller (median per cell, viridis, diverged runs hatched);
 //! - `sensitivity` (only for a table with a sensitivity design, [`sensitivity::SECTION`]):
 //!   S1 and ST with their 95 % intervals per factor, or Morris μ*, for the first metric;
+//! - `boundary` (only for a table written by `wmr explore`, [`boundary::SECTION`]): the
+//!   map of the two sides of the searched boundary with every evaluated point;
 //! - `fault-response`: the best run of each controller on each reference re-simulated
 //!   around the fault onset: position error and wheel torque;
 //! - `runs`: the paper's figure set for chosen runs, re-simulated from the scenario:
@@ -23,6 +25,7 @@
 //! parameters from [`crate::params::parameters`]. Colours come from viridis, which
 //! stays readable in grey.
 
+pub mod boundary;
 pub mod chart;
 pub mod colormap;
 pub mod heatmap;
@@ -45,7 +48,6 @@ use wmr_model::Named;
 use crate::params::parameters as parameter_table;
 use crate::scenario::Scenario;
 use crate::simulation::{RunRecord, TRACE_COLUMNS, Trace, Workspace, simulate_with_probe};
-use crate::sweep::Sweep;
 use crate::table::{Column, ResultsTable, format_number};
 
 /// Element ids and headings of the report's sections, in page order.
@@ -261,7 +263,7 @@ struct Ctx<'t> {
     trajectories: Vec<String>,
     notes: Vec<String>,
     simulations: usize,
-    sweep: Option<Result<Sweep, ReplayError>>,
+    sweep: Option<Result<replay::Origin, ReplayError>>,
 }
 
 impl Ctx<'_> {
@@ -287,7 +289,7 @@ impl Ctx<'_> {
         span: Option<f64>,
     ) -> Result<(Scenario, Trace, RunRecord), ReplayError> {
         if self.sweep.is_none() {
-            self.sweep = Some(replay::sweep_of(self.table));
+            self.sweep = Some(replay::origin_of(self.table));
         }
         let sweep = match self.sweep.as_ref().expect("set above") {
             Ok(s) => s,
@@ -341,6 +343,8 @@ pub fn build(table: &ResultsTable, options: &ReportOptions) -> Result<Report, Re
     body.push_str(&heatmaps(&mut ctx, &metrics, options.max_heatmaps));
     let sensitivity = sensitivity::section(table, &metrics[0].0);
     body.push_str(sensitivity.as_deref().unwrap_or(""));
+    let boundary = boundary::section(table);
+    body.push_str(boundary.as_deref().unwrap_or(""));
     body.push_str(&fault_response(&mut ctx));
     body.push_str(&runs_section(&mut ctx, &chosen));
 
@@ -349,6 +353,7 @@ pub fn build(table: &ResultsTable, options: &ReportOptions) -> Result<Report, Re
         .iter()
         .take(5)
         .chain(sensitivity.is_some().then_some(&sensitivity::SECTION))
+        .chain(boundary.is_some().then_some(&boundary::SECTION))
         .chain(SECTIONS.iter().skip(5));
     let nav: Vec<String> = shown.map(|(id, title)| format!("<a href=\"#{id}\">{}</a>", escape(title))).collect();
     let html = format!(

@@ -1,0 +1,132 @@
+//! An explore table read back: the search is rebuilt from the file text and flags its
+//! manifest recorded (one definition, the same code), and the labels from its rows.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use serde_json::Value;
+use wmr_model::Named;
+
+use super::file::{ExploreSpec, Overrides};
+use super::{Boundary, BoundaryMap, MAX_AXES, Outcome};
+use crate::scenario::parse_overrides;
+use crate::simulation::Status;
+use crate::table::ResultsTable;
+
+/// What an explore table holds.
+#[derive(Debug, Clone)]
+pub struct Explored {
+    /// The definition, as the search ran it.
+    pub spec: ExploreSpec,
+    /// The labels found.
+    pub map: BoundaryMap,
+    /// The generation of every labelled node, by node id.
+    pub generation: HashMap<u64, u32>,
+    /// Rows of the table.
+    pub runs: usize,
+    /// Why the search stopped (`resolution`, `no-boundary`, `budget`), if it finished.
+    pub stop: Option<String>,
+    /// Points and runs per generation.
+    pub generations: Vec<(u32, usize, usize)>,
+}
+
+/// The table's column holding axis `path` (its first element for a vector).
+fn column_of(table: &ResultsTable, path: &str) -> Option<String> {
+    table
+        .manifest
+        .parameter_columns
+        .iter()
+        .find(|(_, p)| p == path || p.strip_prefix(path).is_some_and(|rest| rest.starts_with('[')))
+        .map(|(name, _)| name.clone())
+}
+
+/// Reads an explore table; the error says why a table is not one.
+pub fn read(table: &ResultsTable) -> Result<Explored, String> {
+    let raw = &table.manifest.raw;
+    let name = table.display_name();
+    if raw["kind"].as_str() != Some("explore") {
+        return Err(format!("{name}: not a table of `wmr explore`"));
+    }
+    let flags = &raw["flags"];
+    let set: Vec<String> =
+        flags["set"].as_array().map_or(Vec::new(), |a| a.iter().filter_map(Value::as_str).map(str::to_owned).collect());
+    let overrides = Overrides {
+        initial: flags["initial"].as_u64().map(|v| v as usize),
+        levels: flags["levels"].as_u64().map(|v| v as u32),
+        budget: flags["budget"].as_u64().map(|v| v as usize),
+        halo: flags["halo"].as_bool(),
+        set: parse_overrides(&set).map_err(|e| format!("{name}: the recorded --set: {e}"))?,
+    };
+    let spec = ExploreSpec::parse(Path::new(&table.manifest.spec_file), &table.manifest.spec_text, &overrides)
+        .map_err(|e| format!("{name}: its recorded explore file: {e}"))?;
+    let lattice = &spec.search.lattice;
+    let mut axis_values = Vec::new();
+    for a in &lattice.axes {
+        let column = column_of(table, &a.path.path())
+            .and_then(|c| table.float(&c))
+            .ok_or_else(|| format!("{name}: no column for the axis `{}`", a.path.path()))?;
+        axis_values.push(column);
+    }
+    let boundary = &spec.search.boundary;
+    let metric = boundary.metric().and_then(|m| table.float(m));
+    let generations_column = table.uint("generation");
+    let presets = boundary.presets();
+    let mut outcomes: HashMap<u64, Vec<Option<Outcome>>> = HashMap::new();
+    let mut generation = HashMap::new();
+    for i in 0..table.len() {
+        let mut c = [0u32; MAX_AXES];
+        let mut on_lattice = true;
+        for (k, values) in axis_values.iter().enumerate() {
+            match values[i].and_then(|v| lattice.coordinate(k, v)) {
+                Some(ck) => c[k] = ck,
+                None => on_lattice = false,
+            }
+        }
+        if !on_lattice {
+            continue;
+        }
+        let id = lattice.id(&c);
+        let status = Status::from_name(table.status(i)).unwrap_or(Status::Failed);
+        let value = metric.and_then(|m| m[i]).filter(|v| v.is_finite() && status == Status::Ok);
+        let slot = match boundary {
+            Boundary::Advantage { preset, over, .. } => {
+                let p = table.text_at("preset", i);
+                if p == preset.name() {
+                    0
+                } else if p == over.name() {
+                    1
+                } else {
+                    continue;
+                }
+            }
+            _ => 0,
+        };
+        outcomes.entry(id).or_insert_with(|| vec![None; presets.len()])[slot] = Some(Outcome { status, value });
+        if let Some(g) = generations_column.and_then(|g| g[i]) {
+            generation.insert(id, g as u32);
+        }
+    }
+    let labels = outcomes
+        .into_iter()
+        .filter_map(|(id, o)| {
+            let o: Option<Vec<Outcome>> = o.into_iter().collect();
+            Some((id, boundary.label(&o?)))
+        })
+        .collect();
+    let generations = raw["explore"]["generations"].as_array().map_or(Vec::new(), |a| {
+        a.iter()
+            .map(|g| {
+                let n = |k: &str| g[k].as_u64().unwrap_or(0);
+                (n("generation") as u32, n("points") as usize, n("runs") as usize)
+            })
+            .collect()
+    });
+    Ok(Explored {
+        map: BoundaryMap::new(lattice.clone(), labels),
+        generation,
+        runs: table.len(),
+        stop: raw["explore"]["stop"].as_str().map(str::to_owned),
+        generations,
+        spec,
+    })
+}
