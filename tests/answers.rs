@@ -135,7 +135,7 @@ fn diverged_rows_are_refused_unless_a_rule_is_chosen() {
 }
 
 #[test]
-fn morris_measures_come_from_the_trajectories() {
+fn morris_measures_are_salibs_on_the_tables_rows() {
     let dir = temp_dir("morris");
     let text = r#"name = "mo"
 [base]
@@ -144,24 +144,64 @@ solver.duration = 1.0
 fault.onset = 0.3
 [sensitivity]
 method = "morris"
-trajectories = 5
+trajectories = 12
 levels = 4
+seed = 2
 [sensitivity.axes]
 "surface.alpha" = { uniform = [0.2, 0.7] }
+"surface.lambda" = { log-uniform = [2, 10] }
 "fault.loss" = { uniform = [0.2, 0.8] }
 "#;
     let out = sweep(&dir, text);
-    let o = wmr(&["sensitivity", out.to_str().unwrap(), "--format", "json"]);
+    let o = wmr(&["sensitivity", out.to_str().unwrap(), "--format", "json", "--metric", "iae_x_post"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let json: Value = serde_json::from_slice(&o.stdout).unwrap();
     let group = &json["groups"][0];
-    assert_eq!(group["method"], "morris");
-    for f in group["factors"].as_array().unwrap() {
-        let (mu_star, mu) = (f["mu_star"].as_f64().unwrap(), f["mu"].as_f64().unwrap());
-        assert!(mu_star >= mu.abs() - 1e-15 && mu_star > 0.0, "{f}");
+    assert_eq!((group["method"].as_str(), group["samples"].as_u64()), (Some("morris"), Some(12)));
+    // The elementary effects as SALib's morris.analyze takes them from X and Y: the
+    // trajectories are consecutive runs of d + 1 rows, the factor a step moves is the
+    // parameter column that changes, and EE = (f at the higher value − f at the lower) / Δ
+    // with Δ = p / (2 (p − 1)) of the unit interval, whatever the factor's units.
+    let table = ResultsTable::open(&out).unwrap();
+    let (r, d) = (12, 3);
+    assert_eq!(table.len(), r * (d + 1));
+    let columns = ["surface_alpha", "surface_lambda_v", "fault_loss_right"];
+    let x: Vec<&[Option<f64>]> = columns.iter().map(|c| table.float(c).unwrap()).collect();
+    let y = table.float("iae_x_post").unwrap();
+    let delta = 4.0 / (2.0 * 3.0);
+    let mut ee = vec![Vec::new(); d];
+    for t in 0..r {
+        assert_eq!(table.text_at("design_role", t * (d + 1)), "step0");
+        for k in 1..=d {
+            let (prev, next) = (t * (d + 1) + k - 1, t * (d + 1) + k);
+            assert_eq!(table.text_at("design_role", next), format!("step{k}"));
+            assert_eq!(table.uint("design_sample").unwrap()[next], Some(t as u64));
+            let moved: Vec<usize> = (0..d).filter(|&f| x[f][next] != x[f][prev]).collect();
+            assert_eq!(moved.len(), 1, "trajectory {t}, step {k}");
+            let f = moved[0];
+            let (high, low) = if x[f][next] > x[f][prev] { (next, prev) } else { (prev, next) };
+            ee[f].push((y[high].unwrap() - y[low].unwrap()) / delta);
+        }
     }
-    // The loss of effectiveness matters more to the post-fault error than nothing at all.
-    assert!(group["factors"][1]["mu_star"].as_f64().unwrap() > 0.0);
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    for (k, name) in ["surface.alpha", "surface.lambda", "fault.loss"].iter().enumerate() {
+        let f = &group["factors"][k];
+        assert_eq!(f["name"].as_str(), Some(*name));
+        assert_eq!(ee[k].len(), r, "{name} moves once per trajectory");
+        let mu = mean(&ee[k]);
+        let mu_star = mean(&ee[k].iter().map(|e| e.abs()).collect::<Vec<_>>());
+        let sigma = (ee[k].iter().map(|e| (e - mu).powi(2)).sum::<f64>() / (r - 1) as f64).sqrt();
+        for (key, expected) in [("mu", mu), ("mu_star", mu_star), ("sigma", sigma)] {
+            let got = f[key].as_f64().unwrap();
+            assert!(
+                (got - expected).abs() <= 1e-12 * expected.abs().max(1e-3),
+                "{name} {key}: {got} against {expected}"
+            );
+        }
+        assert!(f["mu_star_conf"].as_f64().unwrap() > 0.0, "{f}");
+    }
+    // The loss of effectiveness raises the post-fault error wherever it moves.
+    assert!(group["factors"][2]["mu"].as_f64().unwrap() > 0.0);
 }
 
 #[test]

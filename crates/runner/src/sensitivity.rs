@@ -15,10 +15,12 @@
 //!   samples (sample standard deviation, `z = Φ⁻¹(0.975)` for 95 %), reported with the
 //!   interval `index ± conf`, as SALib's `S1_conf`/`ST_conf`.
 //!
-//! Morris (Morris 1991, Campolongo et al. 2007): per trajectory and factor the
-//! elementary effect `EE = ±(f(x_k) − f(x_{k−1})) / Δ` (the sign of the factor's step,
-//! unit coordinates); `μ` its mean, `μ*` the mean of `|EE|`, `σ` its sample standard
-//! deviation, `μ*_conf` the bootstrap `z · sd` of `μ*` over trajectories.
+//! Morris (Morris 1991, Campolongo et al. 2007), as SALib's `morris.analyze` (SALib 1.6,
+//! unscaled): per trajectory and factor the elementary effect
+//! `EE = ±(f(x_k) − f(x_{k−1})) / Δ` (the sign of the factor's step, so `f` at the higher
+//! point minus `f` at the lower; `Δ` of the unit coordinate, whatever the factor's units);
+//! `μ` its mean, `μ*` the mean of `|EE|`, `σ` its sample standard deviation (`ddof = 1`),
+//! `μ*_conf` the bootstrap `z · sd` of `μ*` over resamples of the factor's effects.
 
 // Indices over factors and factor pairs read as the formulas do.
 #![allow(clippy::needless_range_loop)]
