@@ -1,6 +1,7 @@
 //! `wmr sensitivity` end to end: sweeps with Saltelli and Morris designs run through the
 //! binary, the indices read back as JSON and checked against the library's estimators
-//! on the table's own rows, and the rules for diverged runs.
+//! on the table's own rows, the rules for diverged runs, and the shipped sensitivity sweeps
+//! against the sizes the docs give.
 
 mod support;
 
@@ -9,6 +10,8 @@ use std::process::{Command, Output};
 
 use serde_json::Value;
 use wmr_runner::sensitivity::sobol_indices;
+use wmr_runner::sweep::sensitivity::Method;
+use wmr_runner::sweep::{BlockKind, DEFAULT_MAX_RUNS, Sweep};
 use wmr_runner::table::ResultsTable;
 
 fn wmr(args: &[&str]) -> Output {
@@ -202,6 +205,30 @@ seed = 2
     }
     // The loss of effectiveness raises the post-fault error wherever it moves.
     assert!(group["factors"][2]["mu"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn the_shipped_sensitivity_sweeps_have_the_documented_designs_and_sizes() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let spec_doc = std::fs::read_to_string(root.join("docs/sweep-spec.md")).unwrap();
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    for (file, method, size) in
+        [("sensitivity.toml", Method::Saltelli, "N = 1024"), ("screening.toml", Method::Morris, "r = 200")]
+    {
+        let sweep = Sweep::load(&root.join("sweeps").join(file), DEFAULT_MAX_RUNS).unwrap();
+        let [block] = &sweep.blocks[..] else { panic!("{file}: one block") };
+        let BlockKind::Sensitivity(s) = &block.kind else { panic!("{file}: a sensitivity design") };
+        assert_eq!(s.design.method, method, "{file}");
+        let runs = sweep.len();
+        assert_eq!(runs, s.design.len(), "{file}: no grid axes");
+        let row = format!("| `sweeps/{file}` | {runs} |");
+        assert!(spec_doc.contains(&row), "docs/sweep-spec.md should list `{row}`");
+        assert!(
+            readme.contains(&format!("sweeps/{file}")) && readme.contains(&format!("{size}: {runs} runs")),
+            "README.md should give {file} as {size}: {runs} runs"
+        );
+        assert!(sweep.description.contains(size), "{file}: {}", sweep.description);
+    }
 }
 
 #[test]
