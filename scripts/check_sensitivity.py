@@ -103,11 +103,11 @@ def factor_column(rows: pd.DataFrame, name: str, columns: list) -> np.ndarray:
     return values[0]
 
 
-def compare(label: str, ours, theirs) -> tuple[float, float, int]:
+def compare(labels: list, ours, theirs) -> tuple[float, float, int]:
     """Largest absolute and relative difference, and how many exceed the tolerance."""
     worst = rel = 0.0
     bad = 0
-    for name, a, b in zip(label, ours, theirs):
+    for name, a, b in zip(labels, ours, theirs):
         diff = abs(a - b)
         worst = max(worst, diff)
         if b != 0:
