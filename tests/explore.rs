@@ -120,15 +120,16 @@ fn the_refinement_finds_the_dense_grids_boundary_and_resumes_exactly() {
     assert_eq!(b["against"]["hausdorff_steps"].as_f64(), Some(0.0));
     assert!(rows * 3 < 33 * 33, "{rows} runs");
     // The boundary exists and runs from large ε at mid α down to ε < 1 at large α.
-    let crossings = b["crossings"].as_array().unwrap();
+    let crossings: Vec<&serde_json::Value> =
+        b["crossings"].as_array().unwrap().iter().filter(|c| c["axis"] == "surface.epsilon").collect();
     assert!(!crossings.is_empty());
     let at = |c: &serde_json::Value| (c["at"][0].as_f64().unwrap(), c["low"].as_f64().unwrap());
-    let first = crossings.iter().map(at).fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a });
-    let last = crossings.iter().map(at).fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a });
+    let first = crossings.iter().copied().map(at).fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a });
+    let last = crossings.iter().copied().map(at).fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a });
     assert!(first.0 < 0.7 && first.1 > 1.5 && last.0 > 0.9 && last.1 < 1.0, "{first:?} {last:?}");
     // The text form says the same.
     let text = stdout(&run(&["boundary", adaptive.to_str().unwrap()]));
-    assert!(text.contains("crossings of surface.epsilon") && text.contains("(ok below)"), "{text}");
+    assert!(text.contains("crossings along surface.epsilon") && text.contains("(ok below)"), "{text}");
 
     // kill -9 once a journal part is on disk, then resume: the uninterrupted table.
     let killed = dir.join("killed");

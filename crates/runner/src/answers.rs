@@ -404,19 +404,18 @@ pub fn worst(args: WorstArgs) -> Result<ExitCode> {
 /// crossing's two values of the last axis and the side below.
 type CrossingLine = (Vec<f64>, Vec<(f64, f64, String)>);
 
-/// The crossings of an explore map along its last axis, as printable records: the
-/// other axes' values, the two values of the last axis the boundary passes between,
+/// The crossings of an explore map along axis `last`, as printable records: the
+/// other axes' values, the two values of axis `last` the boundary passes between,
 /// and the side below.
-fn crossing_records(explored: &wmr_runner::explore::read::Explored) -> Vec<(Vec<f64>, f64, f64, String)> {
+fn crossing_records(explored: &wmr_runner::explore::read::Explored, last: usize) -> Vec<(Vec<f64>, f64, f64, String)> {
     let lattice = &explored.map.lattice;
-    let last = lattice.dims() - 1;
     let (inside, outside) = explored.spec.search.boundary.sides();
     let mut records: Vec<(Vec<f64>, f64, f64, String)> = explored
         .map
         .crossings(last)
         .into_iter()
         .map(|(c, i, label)| {
-            let others = (0..last).map(|k| lattice.value(k, c[k])).collect();
+            let others = (0..lattice.dims()).filter(|&k| k != last).map(|k| lattice.value(k, c[k])).collect();
             let below = if label { inside.clone() } else { outside.clone() };
             (others, lattice.value(last, i), lattice.value(last, i + 1), below)
         })
@@ -448,7 +447,8 @@ pub fn boundary(args: crate::cli::BoundaryArgs) -> Result<ExitCode> {
             Some((path.display().to_string(), other.runs, agreement))
         }
     };
-    let crossings = crossing_records(&explored);
+    let per_axis: Vec<Vec<(Vec<f64>, f64, f64, String)>> =
+        (0..lattice.dims()).map(|k| crossing_records(&explored, k)).collect();
     let axes: Vec<String> = lattice
         .axes
         .iter()
@@ -466,17 +466,24 @@ pub fn boundary(args: crate::cli::BoundaryArgs) -> Result<ExitCode> {
     let (inside_name, outside_name) = search.boundary.sides();
     match args.format {
         BoundaryFormat::Csv => {
-            let mut header: Vec<String> = names[..names.len() - 1].to_vec();
-            header.extend([
-                format!("{}_low", names[names.len() - 1]),
-                format!("{}_high", names[names.len() - 1]),
-                "below".into(),
-            ]);
-            println!("{}", header.join(","));
-            for (others, lo, hi, below) in &crossings {
-                let mut line: Vec<String> = others.iter().map(|&v| format_number(v)).collect();
-                line.extend([format_number(*lo), format_number(*hi), format!("\"{below}\"")]);
-                println!("{}", line.join(","));
+            println!("axis,at,low,high,below");
+            for (k, crossings) in per_axis.iter().enumerate() {
+                for (others, lo, hi, below) in crossings {
+                    let at: Vec<String> = names
+                        .iter()
+                        .enumerate()
+                        .filter(|&(j, _)| j != k)
+                        .zip(others)
+                        .map(|((_, n), v)| format!("{n}={}", format_number(*v)))
+                        .collect();
+                    println!(
+                        "{},\"{}\",{},{},\"{below}\"",
+                        names[k],
+                        at.join(" "),
+                        format_number(*lo),
+                        format_number(*hi)
+                    );
+                }
             }
         }
         BoundaryFormat::Json => {
@@ -491,7 +498,10 @@ pub fn boundary(args: crate::cli::BoundaryArgs) -> Result<ExitCode> {
                 "stop": explored.stop,
                 "generations": explored.generations.iter().map(|(g, p, r)| json!({"generation": g, "points": p, "runs": r})).collect::<Vec<_>>(),
                 "inside_fraction": inside as f64 / grid.len().max(1) as f64,
-                "crossings": crossings.iter().map(|(o, lo, hi, below)| json!({"at": o, "low": num(*lo), "high": num(*hi), "below": below})).collect::<Vec<_>>(),
+                "crossings": per_axis.iter().enumerate().flat_map(|(k, list)| {
+                    let axis = names[k].clone();
+                    list.iter().map(move |(o, lo, hi, below)| json!({"axis": axis, "at": o, "low": num(*lo), "high": num(*hi), "below": below}))
+                }).collect::<Vec<_>>(),
                 "against": against.as_ref().map(|(p, runs, a)| json!({
                     "results": p, "runs": runs, "nodes": a.nodes, "differing": a.differing,
                     "hausdorff_steps": num(a.hausdorff_steps), "steps_per_axis": a.steps_per_axis,
@@ -524,45 +534,40 @@ pub fn boundary(args: crate::cli::BoundaryArgs) -> Result<ExitCode> {
                     format_number(a.hausdorff_steps / a.steps_per_axis as f64)
                 );
             }
-            let last = names[names.len() - 1].clone();
-            if crossings.is_empty() {
+            if per_axis.iter().all(Vec::is_empty) {
                 println!("\nno crossing: the box is on one side");
-            } else if lattice.dims() == 1 {
-                println!("\ncrossings of {last}:");
-                for (_, lo, hi, below) in &crossings {
-                    println!("  between {} and {} ({below} below)", format_number(*lo), format_number(*hi));
+            }
+            for (k, crossings) in per_axis.iter().enumerate().filter(|(_, c)| !c.is_empty()) {
+                let axis = &names[k];
+                let others: Vec<&String> = names.iter().enumerate().filter(|&(j, _)| j != k).map(|(_, n)| n).collect();
+                if others.is_empty() {
+                    println!("\ncrossings of {axis}:");
+                    for (_, lo, hi, below) in crossings {
+                        println!("  between {} and {} ({below} below)", format_number(*lo), format_number(*hi));
+                    }
+                    continue;
                 }
-            } else {
-                // Group by the other axes' values; show evenly spaced lines.
                 let mut lines: Vec<CrossingLine> = Vec::new();
-                for (others, lo, hi, below) in &crossings {
+                for (at, lo, hi, below) in crossings {
                     match lines.last_mut() {
-                        Some((o, list)) if o == others => list.push((*lo, *hi, below.clone())),
-                        _ => lines.push((others.clone(), vec![(*lo, *hi, below.clone())])),
+                        Some((o, list)) if o == at => list.push((*lo, *hi, below.clone())),
+                        _ => lines.push((at.clone(), vec![(*lo, *hi, below.clone())])),
                     }
                 }
-                lines.sort_by(|a, b| {
-                    a.0.iter()
-                        .zip(&b.0)
-                        .map(|(x, y)| x.total_cmp(y))
-                        .find(|o| o.is_ne())
-                        .unwrap_or(std::cmp::Ordering::Equal)
-                });
                 let shown = args.lines.max(1).min(lines.len());
                 println!(
-                    "\ncrossings of {last} ({shown} of the {} lines that cross; --format csv for all):",
+                    "\ncrossings along {axis} ({shown} of the {} lines that cross; --format csv for all):",
                     lines.len()
                 );
-                for k in 0..shown {
-                    let (others, list) = &lines[k * (lines.len() - 1) / (shown - 1).max(1)];
-                    let at: Vec<String> = names[..names.len() - 1]
-                        .iter()
-                        .zip(others)
-                        .map(|(n, v)| format!("{n} = {}", format_number(*v)))
-                        .collect();
+                for j in 0..shown {
+                    let (at, list) = &lines[j * (lines.len() - 1) / (shown - 1).max(1)];
+                    let at: Vec<String> =
+                        others.iter().zip(at).map(|(n, v)| format!("{n} = {}", format_number(*v))).collect();
                     let spans: Vec<String> = list
                         .iter()
-                        .map(|(lo, hi, below)| format!("{}…{} ({below} below)", format_number(*lo), format_number(*hi)))
+                        .map(|(lo, hi, below)| {
+                            format!("{axis} {}…{} ({below} below)", format_number(*lo), format_number(*hi))
+                        })
                         .collect();
                     println!("  {}: {}", at.join(", "), spans.join("; "));
                 }

@@ -69,7 +69,7 @@ use crate::sweep::design::{as_written, linspace, logspace};
 /// The most axes a search may have.
 pub const MAX_AXES: usize = 3;
 /// The most nodes of the finest lattice (node ids and run counts stay far inside `u32`).
-pub const MAX_NODES: u64 = 1 << 30;
+pub const MAX_NODES: u64 = 1 << 26;
 
 /// One searched parameter.
 #[derive(Debug, Clone, PartialEq)]
@@ -852,7 +852,7 @@ impl Runs for GenerationRuns<'_> {
     }
 
     fn run(&self, position: usize, workspace: &mut Workspace, limits: Limits<'_>) -> Option<ResultRow> {
-        let (_, preset, index) = self.at(position);
+        let (node, preset, index) = self.at(position);
         let block = preset.unwrap_or(self.base.preset).name().into_owned();
         let (run_id, preset, trajectory, params, record) = match self.scenario(position) {
             Ok(s) => {
@@ -874,7 +874,8 @@ impl Runs for GenerationRuns<'_> {
             block,
             replicate: 0,
             design_role: None,
-            design_sample: None,
+            // The lattice node: an integral controller's row does not show α and ε.
+            design_sample: Some(u32::try_from(node).expect("node ids fit in u32 (MAX_NODES)")),
             generation: Some(self.generation.number),
             evaluation: Some(position as u32),
             preset,

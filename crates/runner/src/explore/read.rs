@@ -8,7 +8,7 @@ use serde_json::Value;
 use wmr_model::Named;
 
 use super::file::{ExploreSpec, Overrides};
-use super::{Boundary, BoundaryMap, MAX_AXES, Outcome};
+use super::{Boundary, BoundaryMap, Outcome};
 use crate::scenario::parse_overrides;
 use crate::simulation::Status;
 use crate::table::ResultsTable;
@@ -28,16 +28,6 @@ pub struct Explored {
     pub stop: Option<String>,
     /// Points and runs per generation.
     pub generations: Vec<(u32, usize, usize)>,
-}
-
-/// The table's column holding axis `path` (its first element for a vector).
-fn column_of(table: &ResultsTable, path: &str) -> Option<String> {
-    table
-        .manifest
-        .parameter_columns
-        .iter()
-        .find(|(_, p)| p == path || p.strip_prefix(path).is_some_and(|rest| rest.starts_with('[')))
-        .map(|(name, _)| name.clone())
 }
 
 /// Reads an explore table; the error says why a table is not one.
@@ -60,13 +50,8 @@ pub fn read(table: &ResultsTable) -> Result<Explored, String> {
     let spec = ExploreSpec::parse(Path::new(&table.manifest.spec_file), &table.manifest.spec_text, &overrides)
         .map_err(|e| format!("{name}: its recorded explore file: {e}"))?;
     let lattice = &spec.search.lattice;
-    let mut axis_values = Vec::new();
-    for a in &lattice.axes {
-        let column = column_of(table, &a.path.path())
-            .and_then(|c| table.float(&c))
-            .ok_or_else(|| format!("{name}: no column for the axis `{}`", a.path.path()))?;
-        axis_values.push(column);
-    }
+    let nodes =
+        table.uint("design_sample").ok_or_else(|| format!("{name}: no design_sample column (the lattice node)"))?;
     let boundary = &spec.search.boundary;
     let metric = boundary.metric().and_then(|m| table.float(m));
     let generations_column = table.uint("generation");
@@ -74,18 +59,7 @@ pub fn read(table: &ResultsTable) -> Result<Explored, String> {
     let mut outcomes: HashMap<u64, Vec<Option<Outcome>>> = HashMap::new();
     let mut generation = HashMap::new();
     for i in 0..table.len() {
-        let mut c = [0u32; MAX_AXES];
-        let mut on_lattice = true;
-        for (k, values) in axis_values.iter().enumerate() {
-            match values[i].and_then(|v| lattice.coordinate(k, v)) {
-                Some(ck) => c[k] = ck,
-                None => on_lattice = false,
-            }
-        }
-        if !on_lattice {
-            continue;
-        }
-        let id = lattice.id(&c);
+        let Some(id) = nodes[i].filter(|&id| id < lattice.node_count()) else { continue };
         let status = Status::from_name(table.status(i)).unwrap_or(Status::Failed);
         let value = metric.and_then(|m| m[i]).filter(|v| v.is_finite() && status == Status::Ok);
         let slot = match boundary {
