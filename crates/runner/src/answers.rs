@@ -404,13 +404,17 @@ pub fn worst(args: WorstArgs) -> Result<ExitCode> {
 /// crossing's two values of the last axis and the side below.
 type CrossingLine = (Vec<f64>, Vec<(f64, f64, String)>);
 
+/// One crossing: the other axes' values, the two values of the axis the boundary
+/// passes between, and the side below.
+type Crossing = (Vec<f64>, f64, f64, String);
+
 /// The crossings of an explore map along axis `last`, as printable records: the
 /// other axes' values, the two values of axis `last` the boundary passes between,
 /// and the side below.
-fn crossing_records(explored: &wmr_runner::explore::read::Explored, last: usize) -> Vec<(Vec<f64>, f64, f64, String)> {
+fn crossing_records(explored: &wmr_runner::explore::read::Explored, last: usize) -> Vec<Crossing> {
     let lattice = &explored.map.lattice;
     let (inside, outside) = explored.spec.search.boundary.sides();
-    let mut records: Vec<(Vec<f64>, f64, f64, String)> = explored
+    let mut records: Vec<Crossing> = explored
         .map
         .crossings(last)
         .into_iter()
@@ -447,8 +451,7 @@ pub fn boundary(args: crate::cli::BoundaryArgs) -> Result<ExitCode> {
             Some((path.display().to_string(), other.runs, agreement))
         }
     };
-    let per_axis: Vec<Vec<(Vec<f64>, f64, f64, String)>> =
-        (0..lattice.dims()).map(|k| crossing_records(&explored, k)).collect();
+    let per_axis: Vec<Vec<Crossing>> = (0..lattice.dims()).map(|k| crossing_records(&explored, k)).collect();
     let axes: Vec<String> = lattice
         .axes
         .iter()
