@@ -163,13 +163,20 @@ pub fn scenario_at(base: &Scenario, bounds: &[Bound], u: &[f64]) -> Result<Scena
     base.with(&overrides)
 }
 
-/// The value of `metric` in a record: `+∞` for a run without one.
-fn value_of(record: &RunRecord, metric: &str) -> f64 {
-    if record.status != Status::Ok {
+/// The value the search gives a run that ended with `status` and `metric` as its value of
+/// the metric: the value when the run completed with a finite one, otherwise `+∞`, the
+/// worst possible (a diverged, failed or timed-out run, or one without a value).
+pub fn score(status: Status, metric: Option<f64>) -> f64 {
+    if status != Status::Ok {
         return f64::INFINITY;
     }
-    let Some(k) = wmr_model::METRICS.iter().position(|m| m.name == metric) else { return f64::INFINITY };
-    record.metrics.as_ref().and_then(|m| m.values()[k]).filter(|v| v.is_finite()).unwrap_or(f64::INFINITY)
+    metric.filter(|v| v.is_finite()).unwrap_or(f64::INFINITY)
+}
+
+/// The value of `metric` in a record, by [`score`].
+fn value_of(record: &RunRecord, metric: &str) -> f64 {
+    let k = wmr_model::METRICS.iter().position(|m| m.name == metric);
+    score(record.status, k.and_then(|k| record.metrics.as_ref().and_then(|m| m.values()[k])))
 }
 
 /// Every evaluation of the search for the worst case of `base` (one controller), in
@@ -213,9 +220,15 @@ pub fn search(base: &Scenario, query: &WorstQuery) -> Vec<Evaluation> {
     per_restart.into_iter().flatten().collect()
 }
 
-/// The evaluation with the largest value (ties to the earlier one).
+/// The position of the worst case among scores in search order: the largest, ties to
+/// the earlier one.
+pub fn worst_position(scores: impl IntoIterator<Item = f64>) -> Option<usize> {
+    scores.into_iter().enumerate().reduce(|a, b| if b.1 > a.1 { b } else { a }).map(|(i, _)| i)
+}
+
+/// The evaluation with the largest value (ties to the earlier one), by [`worst_position`].
 pub fn worst(evaluations: &[Evaluation]) -> Option<&Evaluation> {
-    evaluations.iter().reduce(|a, b| if b.value > a.value { b } else { a })
+    worst_position(evaluations.iter().map(|e| e.value)).map(|i| &evaluations[i])
 }
 
 #[cfg(test)]
@@ -274,6 +287,14 @@ mod tests {
         let w = worst(&evaluations).unwrap();
         assert_eq!(w.scenario.fault.loss, [0.9, 0.9]);
         assert_eq!(w.value, values[3]);
+        // Runs without a value are the worst possible; ties go to the earlier run.
+        assert_eq!(score(Status::Diverged, Some(0.1)), f64::INFINITY);
+        assert_eq!(score(Status::Ok, None), f64::INFINITY);
+        assert_eq!(score(Status::Ok, Some(f64::NAN)), f64::INFINITY);
+        assert_eq!(score(Status::Ok, Some(0.25)), 0.25);
+        assert_eq!(worst_position([1.0, 3.0, 2.0, 3.0]), Some(1));
+        assert_eq!(worst_position([1.0, f64::INFINITY, f64::INFINITY]), Some(1));
+        assert_eq!(worst_position(std::iter::empty()), None);
         // Restarts and evaluation numbers are recorded.
         assert!(evaluations.iter().any(|e| e.restart == 1));
         assert_eq!(evaluations[1].evaluation, 1);
