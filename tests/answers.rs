@@ -9,7 +9,7 @@ use std::process::{Command, Output};
 
 use serde_json::Value;
 use wmr_runner::sensitivity::sobol_indices;
-use wmr_runner::table::ResultsTable;
+use wmr_runner::table::{ResultsTable, format_number};
 
 fn wmr(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wmr")).args(args).output().expect("the binary runs")
@@ -241,5 +241,89 @@ fn the_shipped_worst_spec_parses() {
         String::from_utf8_lossy(&o.stderr).contains("bad.toml:3: unknown field `budjet`"),
         "{}",
         String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// The text of `html` from the first `start` to the next `end` after it.
+fn between<'h>(html: &'h str, start: &str, end: &str) -> &'h str {
+    let from = html.find(start).unwrap_or_else(|| panic!("no `{start}` in the page"));
+    let rest = &html[from..];
+    &rest[..rest.find(end).unwrap_or_else(|| panic!("no `{end}` after `{start}`"))]
+}
+
+#[test]
+fn the_report_of_a_worst_table_shows_each_controllers_worst_case() {
+    let dir = temp_dir("worst-report");
+    let out = dir.join("w");
+    // The monotone case of worst.rs's test: on a 2 s run a larger loss of effectiveness
+    // gives a larger post-fault error, so the worst loss is the bound 0.9.
+    let o = wmr(&[
+        "worst",
+        "--preset",
+        "ismc,ismc-sta",
+        "--bound",
+        "fault.loss=0:0.9",
+        "--set",
+        "solver.duration=2",
+        "--set",
+        "fault.onset=0.5",
+        "--budget",
+        "24",
+        "--restarts",
+        "2",
+        "--seed",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let page = dir.join("report.html");
+    let o = wmr(&["report", out.to_str().unwrap(), "--out", page.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(html.contains("<a href=\"#worst-case\">"));
+    // No paper tables (the best runs of a search for the worst) and nothing re-simulated.
+    for id in ["paper-table", "paper-table-post", "fault-response", "runs"] {
+        assert!(!html.contains(&format!("<section id=\"{id}\"")), "section {id} in a worst-case report");
+    }
+    let section = between(&html, "<section id=\"worst-case\">", "</section>");
+    assert!(section.contains("<th>fault.loss [0, 0.9]</th>") && section.contains("<svg"), "{section}");
+
+    let table = ResultsTable::open(&out).unwrap();
+    let ise = table.float("ise_x_post").unwrap();
+    let loss = table.float("fault_loss_right").unwrap();
+    let mut worst_values = Vec::new();
+    for controller in ["ismc", "ismc-sta"] {
+        let rows: Vec<usize> = (0..table.len()).filter(|&i| table.text_at("block", i) == controller).collect();
+        assert!(rows.iter().all(|&i| table.status(i) == "ok"), "every run of this case completes");
+        let worst = rows.iter().copied().reduce(|a, b| if ise[b].unwrap() > ise[a].unwrap() { b } else { a }).unwrap();
+        assert_eq!(loss[worst], Some(0.9), "the worst loss of {controller} is the bound");
+        let row = between(section, &format!("<tr data-controller=\"{controller}\">"), "</tr>");
+        let value = between(row, "<td class=\"worst-value", "</td>");
+        let value = &value[value.find('>').unwrap() + 1..];
+        assert_eq!(value, format_number(ise[worst].unwrap()), "{row}");
+        assert!(
+            row.contains("<td class=\"at-bound\" data-bound=\"upper\">0.9 <span class=\"bound\">upper</span></td>"),
+            "{row}"
+        );
+        assert!(row.contains("<td>1 of 1</td>"), "{row}");
+        let evaluations = format!("<td>{}</td><td>{}</td><td>0</td><td>0</td>", rows.len(), rows.len());
+        assert!(row.contains(&evaluations), "{row}");
+        worst_values.push((controller, ise[worst].unwrap(), row.contains("worst-value best")));
+    }
+    // The smaller worst is the most robust: marked, and named first in the reading.
+    let (most, least) = if worst_values[0].1 < worst_values[1].1 {
+        (worst_values[0], worst_values[1])
+    } else {
+        (worst_values[1], worst_values[0])
+    };
+    assert!(most.2 && !least.2, "{worst_values:?}");
+    let label = |p: &str| if p == "ismc" { "ISMC" } else { "ISMC+STA" };
+    let reading = between(section, "<p class=\"lead\">", "</p>");
+    assert!(
+        reading.contains(&format!("<strong>{}</strong> is the most robust controller", label(most.0)))
+            && reading.contains(&format!("the least robust, <strong>{}</strong>", label(least.0)))
+            && reading.contains("<code>fault.loss</code> is at its upper bound"),
+        "{reading}"
     );
 }

@@ -4,6 +4,11 @@
 //! Sections (their element ids are [`SECTIONS`]):
 //!
 //! - `overview`: the sweep, its outcome and the verdict of the paper table;
+//! - `worst-case` (only for a table written by `wmr worst`, [`worst::SECTION`]): each
+//!   controller's worst case, the bounds it reaches, and the worst value found against
+//!   the evaluations spent. Such a table has no paper tables (the best runs of a search
+//!   for the worst are the mildest faults it happened to try) and no re-simulated runs
+//!   (its spec is not a sweep file);
 //! - `paper-table`, `paper-table-post`: ISE, IAE and ITAE of x and y per controller and
 //!   reference (the best run of each group; the best of each column marked), over the
 //!   whole run and over the post-fault window;
@@ -27,6 +32,7 @@ pub mod chart;
 pub mod colormap;
 pub mod heatmap;
 pub mod sensitivity;
+pub mod worst;
 
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -333,24 +339,38 @@ pub fn build(table: &ResultsTable, options: &ReportOptions) -> Result<Report, Re
     let mut ctx = Ctx { table, presets, colours, trajectories, notes: Vec::new(), simulations: 0, sweep: None };
     let chosen = choose_runs(&ctx, &options.runs, &metrics[0])?;
 
-    let mut body = String::new();
-    body.push_str(&overview(&ctx));
-    body.push_str(&paper_table(&ctx, "paper-table", &PAPER_METRICS, "over the whole run [0, T]"));
-    body.push_str(&paper_table(&ctx, "paper-table-post", &PAPER_METRICS_POST, "over the post-fault window [T_f, T]"));
-    body.push_str(&parameters(&ctx, &metrics));
-    body.push_str(&heatmaps(&mut ctx, &metrics, options.max_heatmaps));
-    let sensitivity = sensitivity::section(table, &metrics[0].0);
-    body.push_str(sensitivity.as_deref().unwrap_or(""));
-    body.push_str(&fault_response(&mut ctx));
-    body.push_str(&runs_section(&mut ctx, &chosen));
+    // Sections in page order, with their (id, heading) for the navigation bar.
+    let mut sections: Vec<((&str, &str), String)> = Vec::new();
+    let section = |id: &str| *SECTIONS.iter().find(|(i, _)| *i == id).expect("a section of SECTIONS");
+    sections.push((section("overview"), overview(&ctx)));
+    let searched = worst::section(table, &|p| ctx.colour(p));
+    let is_worst = searched.is_some();
+    if let Some(html) = searched {
+        sections.push((worst::SECTION, html));
+    } else {
+        sections.push((
+            section("paper-table"),
+            paper_table(&ctx, "paper-table", &PAPER_METRICS, "over the whole run [0, T]"),
+        ));
+        sections.push((
+            section("paper-table-post"),
+            paper_table(&ctx, "paper-table-post", &PAPER_METRICS_POST, "over the post-fault window [T_f, T]"),
+        ));
+    }
+    sections.push((section("parameters"), parameters(&ctx, &metrics)));
+    sections.push((section("heatmaps"), heatmaps(&mut ctx, &metrics, options.max_heatmaps)));
+    if let Some(html) = sensitivity::section(table, &metrics[0].0) {
+        sections.push((sensitivity::SECTION, html));
+    }
+    if !is_worst {
+        sections.push((section("fault-response"), fault_response(&mut ctx)));
+        sections.push((section("runs"), runs_section(&mut ctx, &chosen)));
+    }
 
     let name = &table.manifest.name;
-    let shown = SECTIONS
-        .iter()
-        .take(5)
-        .chain(sensitivity.is_some().then_some(&sensitivity::SECTION))
-        .chain(SECTIONS.iter().skip(5));
-    let nav: Vec<String> = shown.map(|(id, title)| format!("<a href=\"#{id}\">{}</a>", escape(title))).collect();
+    let nav: Vec<String> =
+        sections.iter().map(|((id, title), _)| format!("<a href=\"#{id}\">{}</a>", escape(title))).collect();
+    let body: String = sections.iter().map(|(_, html)| html.as_str()).collect();
     let html = format!(
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>wmr report: {}</title>\n<style>{CSS}</style>\n</head>\n<body>\n<header><h1>wmr report: <code>{}</code></h1><nav>{}</nav></header>\n<main>\n{body}</main>\n<footer>Made by {} from {}; every figure is inline SVG, nothing is fetched.</footer>\n</body>\n</html>\n",
         escape(name),
@@ -379,6 +399,9 @@ table.results th:first-child, table.results td:first-child { text-align: left; }
 table.results td.best { font-weight: 700; background: #e3f1e0; }
 table.results td.best::after { content: ' \u{25BC}'; font-size: 9px; color: #2a7a2a; }
 table.results td.winner { font-weight: 700; }
+table.results td.at-bound { background: #fdf1e0; }
+table.worst td { white-space: nowrap; }
+.bound { font-size: 10px; color: #8a4b00; background: #fbe1bd; border-radius: 3px; padding: 0 4px; margin-left: 2px; white-space: nowrap; }
 .charts { display: flex; flex-wrap: wrap; gap: 10px; }
 .charts figure { margin: 0; border: 1px solid #eee; }
 .charts figure figcaption { font-size: 12px; color: #555; padding: 2px 6px 4px; max-width: 420px; box-sizing: border-box; }
@@ -501,11 +524,18 @@ fn overview(ctx: &Ctx<'_>) -> String {
     if !description.is_empty() {
         let _ = writeln!(s, "<p class=\"lead\">{}</p>", escape(description.trim()));
     }
+    let searched = worst::is_worst(t);
+    let source = match (searched, m.spec_file.is_empty()) {
+        (true, true) => "of a worst-case search (<code>wmr worst</code>) from the command line".to_owned(),
+        (true, false) => {
+            format!("of a worst-case search (<code>wmr worst</code>) from <code>{}</code>", escape(&m.spec_file))
+        }
+        (false, _) => format!("from <code>{}</code>", escape(&m.spec_file)),
+    };
     let _ = writeln!(
         s,
-        "<p>{} runs from <code>{}</code>: <strong>{}</strong> ok, <strong>{}</strong> diverged, <strong>{}</strong> failed. Controllers: {}. References: {}.</p>",
+        "<p>{} runs {source}: <strong>{}</strong> ok, <strong>{}</strong> diverged, <strong>{}</strong> failed. Controllers: {}. References: {}.</p>",
         t.len(),
-        escape(&m.spec_file),
         count("ok"),
         count("diverged"),
         count("failed"),
@@ -518,24 +548,27 @@ fn overview(ctx: &Ctx<'_>) -> String {
             "<p class=\"note\"><strong>Interrupted sweep:</strong> {rows} of {runs} runs; best values may change when it is resumed.</p>"
         );
     }
-    let verdict = verdict_text(ctx, &PAPER_METRICS);
+    // The best runs of a search for the worst case are the mildest faults it tried: no verdict.
+    let verdict = if searched { String::new() } else { verdict_text(ctx, &PAPER_METRICS) };
     if !verdict.is_empty() {
         let _ = writeln!(s, "<p class=\"lead\">Best run of each controller, ISE/IAE/ITAE of x and y: {verdict}.</p>");
     }
-    if ctx.presets.len() == 1 {
+    if ctx.presets.len() == 1 && !searched {
         let _ = writeln!(
             s,
             "<p class=\"lead\">One controller only ({}): the tables below give its best runs; the figures show how its parameters matter.</p>",
             escape(&preset_label(&ctx.presets[0]))
         );
     }
-    let post = verdict_text(ctx, &PAPER_METRICS_POST);
+    let post = if searched { String::new() } else { verdict_text(ctx, &PAPER_METRICS_POST) };
     if !post.is_empty() {
         let _ = writeln!(s, "<p class=\"lead\">After the fault: {post}.</p>");
     }
     if !m.parameter_columns.is_empty() {
-        s.push_str(
-            "<table class=\"results\"><tr><th>swept column</th><th>parameter</th><th>unit</th><th>values</th></tr>",
+        let _ = write!(
+            s,
+            "<table class=\"results\"><tr><th>{} column</th><th>parameter</th><th>unit</th><th>values</th></tr>",
+            if searched { "bounded" } else { "swept" }
         );
         for (c, path) in &m.parameter_columns {
             let values = match t.column(c) {
@@ -568,12 +601,15 @@ fn overview(ctx: &Ctx<'_>) -> String {
         }
         s.push_str("</table>\n");
     }
-    let _ = writeln!(
-        s,
-        "<details><summary>Sweep file <code>{}</code></summary><pre>{}</pre></details>",
-        escape(&m.spec_file),
-        escape(&m.spec_text)
-    );
+    if !m.spec_text.is_empty() {
+        let _ = writeln!(
+            s,
+            "<details><summary>{} file <code>{}</code></summary><pre>{}</pre></details>",
+            if searched { "Spec" } else { "Sweep" },
+            escape(&m.spec_file),
+            escape(&m.spec_text)
+        );
+    }
     s.push_str("</section>\n");
     s
 }
@@ -691,6 +727,10 @@ fn numeric_parameters<'a>(ctx: &'a Ctx<'_>) -> Vec<Param<'a>> {
     out
 }
 
+/// What the runs of a worst-case table are, for the sections that summarise them.
+const SEARCH_NOTE: &str = "<p class=\"note\">The runs of a worst-case table are the search's evaluations, dense \
+     where it went and sparse elsewhere, not a design: the medians describe the faults it tried, not the box.</p>\n";
+
 fn log_worthy(values: &[f64]) -> bool {
     let pos: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
     let lo = pos.iter().copied().fold(f64::INFINITY, f64::min);
@@ -713,6 +753,9 @@ fn parameters(ctx: &Ctx<'_>, metrics: &[(String, Direction)]) -> String {
         Axis::BINS,
         ctx.legend()
     );
+    if worst::is_worst(ctx.table) {
+        s.push_str(SEARCH_NOTE);
+    }
     for Param { name, values, axis, followers } in &params {
         let path = parameter_path(ctx, name);
         let unit = parameter_unit(&path);
@@ -892,6 +935,9 @@ fn heatmaps(ctx: &mut Ctx<'_>, metrics: &[(String, Direction)], max: usize) -> S
         s.push_str("<p class=\"note\">No two swept numeric parameters vary independently for one controller.</p>\n");
     } else {
         s.push_str(&intro);
+        if worst::is_worst(ctx.table) {
+            s.push_str(SEARCH_NOTE);
+        }
         let _ = writeln!(s, "<div class=\"charts\">{html}</div>");
     }
     if skipped > 0 {
