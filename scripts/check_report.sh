@@ -1,15 +1,17 @@
 #!/usr/bin/env bash
 # Renders a `wmr report` page in headless Chromium and checks what a reader would see:
-# a screenshot of non-trivial size, no console errors, and every section in the DOM.
+# a screenshot of non-trivial size, no console errors, and exactly the expected sections
+# in the DOM: by default those of a sweep's report; SECTIONS lists them otherwise (a
+# worst-case table's report: overview,worst-case,parameters,heatmaps).
 #
-#   scripts/check_report.sh REPORT.html [SCREENSHOT.png]
+#   scripts/check_report.sh REPORT.html [SCREENSHOT.png] [SECTIONS]
 #
 # Installs Debian's chromium when it is missing (needs root, as in CI).
 set -euo pipefail
 
-report=${1:?usage: scripts/check_report.sh REPORT.html [SCREENSHOT.png]}
+report=${1:?usage: scripts/check_report.sh REPORT.html [SCREENSHOT.png] [SECTIONS]}
 shot=${2:-${report%.html}.png}
-sections=(overview paper-table paper-table-post parameters heatmaps fault-response runs)
+IFS=, read -r -a sections <<<"${3:-overview,paper-table,paper-table-post,parameters,heatmaps,fault-response,runs}"
 
 browser=""
 for name in chromium chromium-browser; do
@@ -62,6 +64,12 @@ fi
 for id in "${sections[@]}"; do
     if ! grep -q "<section id=\"$id\"" "$dom"; then
         echo "FAIL: section #$id missing from the rendered DOM"
+        failed=1
+    fi
+done
+for id in $(grep -o '<section id="[^"]*"' "$dom" | cut -d'"' -f2); do
+    if [[ " ${sections[*]} " != *" $id "* ]]; then
+        echo "FAIL: section #$id in the rendered DOM is not one of: ${sections[*]}"
         failed=1
     fi
 done
