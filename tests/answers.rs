@@ -269,6 +269,13 @@ fn worst_finds_the_largest_loss_and_keeps_every_evaluation() {
     assert!(generation.contains(&Some(1)));
     assert_eq!(table.text_at("block", 0), "ismc");
     assert!(table.float("fault_loss_right").unwrap().iter().all(|v| v.is_some_and(|x| (0.0..=0.9).contains(&x))));
+    // Any evaluation re-simulates from the table (base, --set, bounded columns, preset).
+    let last = (table.len() - 1).to_string();
+    let again = wmr(&["run", "--from", out.to_str().unwrap(), "--index", &last, "--json"]);
+    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
+    let rerun: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
+    let ise = table.float("ise_x_post").unwrap()[table.len() - 1].unwrap();
+    assert_eq!(rerun["ise_x_post"].as_f64(), Some(ise), "{rerun}");
     // A second search into the same folder needs --force; bad bounds are one line, exit 2.
     let again = wmr(&args);
     assert_eq!(again.status.code(), Some(2));

@@ -90,25 +90,41 @@ pub fn sweep_of(table: &ResultsTable) -> Result<Sweep, ReplayError> {
     sweep.with_overrides(overrides).map_err(|e| spec_error(e.to_string()))
 }
 
-/// What a table's scenarios are rebuilt from: its sweep file, or (for a table of
-/// `wmr explore`) the search's base scenario with the row's parameter columns.
+/// What a table's scenarios are rebuilt from: its sweep file, or (for a table of a
+/// search, `wmr explore` or `wmr worst`) the search's base scenario with the row's
+/// parameter columns.
 #[derive(Debug, Clone)]
 pub enum Origin {
     /// A sweep: a row's scenario is the sweep's scenario of the row's index.
     Sweep(Box<Sweep>),
-    /// An adaptive search: a row's scenario is the base with the row's axis values and
+    /// A search: a row's scenario is this base with the row's parameter values and
     /// preset.
-    Explore(Box<crate::explore::file::ExploreSpec>),
+    Rows(Box<Scenario>),
 }
 
 /// What the scenarios of `table` are rebuilt from.
 pub fn origin_of(table: &ResultsTable) -> Result<Origin, ReplayError> {
-    if table.manifest.raw["kind"].as_str() == Some("explore") {
-        let explored = crate::explore::read::read(table)
-            .map_err(|message| ReplayError::Spec { table: table.display_name(), message })?;
-        return Ok(Origin::Explore(Box::new(explored.spec)));
+    let spec_error = |message: String| ReplayError::Spec { table: table.display_name(), message };
+    match table.manifest.raw["kind"].as_str() {
+        Some("explore") => {
+            let explored = crate::explore::read::read(table).map_err(spec_error)?;
+            Ok(Origin::Rows(Box::new(explored.spec.base)))
+        }
+        Some("worst") => {
+            // The file's `[base]`, then the recorded `--set` values.
+            let file: toml::Table = toml::from_str(&table.manifest.spec_text).unwrap_or_default();
+            let base = file.get("base").and_then(toml::Value::as_table).cloned().unwrap_or_default();
+            let text = toml::to_string(&base).map_err(|e| spec_error(e.to_string()))?;
+            let base = Scenario::from_toml(&text).map_err(|e| spec_error(e.message().trim_end().to_owned()))?;
+            let items: Vec<String> = table.manifest.raw["set"]
+                .as_array()
+                .map(|a| a.iter().filter_map(|v| v.as_str().map(str::to_owned)).collect())
+                .unwrap_or_default();
+            let overrides = crate::scenario::parse_overrides(&items).map_err(|e| spec_error(e.to_string()))?;
+            Ok(Origin::Rows(Box::new(base.with(&overrides).map_err(|e| spec_error(e.to_string()))?)))
+        }
+        _ => sweep_of(table).map(|s| Origin::Sweep(Box::new(s))),
     }
-    sweep_of(table).map(|s| Origin::Sweep(Box::new(s)))
 }
 
 /// The scenario of row `row` of `table`, rebuilt and checked against the row's run id.
@@ -124,7 +140,7 @@ pub fn scenario_of(table: &ResultsTable, origin: &Origin, row: usize) -> Result<
             }
             sweep.scenario(index as usize).map_err(|e| mismatch(format!("an invalid scenario ({e})")))?
         }
-        Origin::Explore(spec) => {
+        Origin::Rows(base) => {
             let mut items: Vec<String> = Vec::new();
             for (column, path) in &table.manifest.parameter_columns {
                 if let Some(v) = table.float(column).and_then(|c| c[row]) {
@@ -134,7 +150,7 @@ pub fn scenario_of(table: &ResultsTable, origin: &Origin, row: usize) -> Result<
             items.push(format!("preset={}", table.text_at("preset", row)));
             let overrides =
                 crate::scenario::parse_overrides(&items).map_err(|e| mismatch(format!("an invalid scenario ({e})")))?;
-            spec.base.with(&overrides).map_err(|e| mismatch(format!("an invalid scenario ({e})")))?
+            base.with(&overrides).map_err(|e| mismatch(format!("an invalid scenario ({e})")))?
         }
     };
     let found = scenario.run_id();
