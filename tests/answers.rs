@@ -279,7 +279,7 @@ fn worst_finds_the_largest_loss_and_keeps_every_evaluation() {
     // A second search into the same folder needs --force; bad bounds are one line, exit 2.
     let again = wmr(&args);
     assert_eq!(again.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&again.stderr).contains("exists; pass --force"));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("already holds a results table; pass --force"));
     let bad = wmr(&["worst", "--bound", "fault.loss=0.9:0.1"]);
     assert_eq!(bad.status.code(), Some(2));
     assert_eq!(
@@ -400,4 +400,76 @@ fn the_report_of_a_worst_table_shows_each_controllers_worst_case() {
             && reading.contains("<code>fault.loss</code> is at its upper bound"),
         "{reading}"
     );
+}
+
+/// Every column of two tables equal, apart from the wall time of each run.
+fn same_rows(a: &Path, b: &Path) {
+    let (left, _, _) = support::read_columns(a);
+    let (right, _, _) = support::read_columns(b);
+    assert_eq!(left.len(), right.len());
+    for ((name, x), (other, y)) in left.iter().zip(&right) {
+        assert_eq!(name, other);
+        if name != "wall_time" {
+            assert_eq!(x.to_data(), y.to_data(), "column {name} differs");
+        }
+    }
+}
+
+#[test]
+fn a_worst_case_search_is_journaled_and_resumes_exactly() {
+    use std::process::Stdio;
+    let dir = temp_dir("worst-resume");
+    let args = |out: &Path, extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> = [
+            "worst",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/../../sweeps/worst.toml"),
+            "--budget",
+            "80",
+            "--threads",
+            "2",
+            "--durable-every",
+            "0.05",
+            "--out",
+            out.to_str().unwrap(),
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let reference = dir.join("reference");
+    let o = Command::new(env!("CARGO_BIN_EXE_wmr")).args(args(&reference, &[])).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary = String::from_utf8_lossy(&o.stdout).into_owned();
+
+    // kill -9 once a journal part is durable: the runs so far survive, the resume
+    // recomputes nothing that finished and ends with the uninterrupted table.
+    let killed = dir.join("killed");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_wmr"))
+        .args(args(&killed, &[]))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while support::journal_parts(&killed) == 0 {
+        assert!(child.try_wait().unwrap().is_none(), "the search ended before a journal part was written");
+        assert!(start.elapsed().as_secs() < 60);
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_wmr")).args(args(&killed, &[])).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("holds an interrupted worst-case search"));
+    let o = Command::new(env!("CARGO_BIN_EXE_wmr")).args(args(&killed, &["--resume"])).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let resumed = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(resumed.contains("from the journal)"), "{resumed}");
+    same_rows(&reference.join("runs.parquet"), &killed.join("runs.parquet"));
+    // The same worst cases are printed (the header line differs by its timing).
+    let table = |s: &str| s.lines().skip(1).map(str::to_owned).collect::<Vec<_>>();
+    assert_eq!(table(&summary), table(&resumed));
+    let _ = std::fs::remove_dir_all(&dir);
 }

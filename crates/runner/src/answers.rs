@@ -1,6 +1,7 @@
 //! The binary's glue for `sensitivity` (reads a results table through the library and
-//! prints the indices as a table or JSON) and `worst` (reads its spec file, runs the
-//! search, writes every evaluation to a results table and prints the worst cases).
+//! prints the indices as a table or JSON), `worst` (reads its spec file, runs the search
+//! in a [`SearchFolder`] — journaled, resumable — and prints the worst cases) and
+//! `boundary` (reads an explore table back and prints or compares its boundary).
 
 use std::collections::{BTreeMap, HashMap};
 use std::fmt::Write as _;
@@ -10,12 +11,16 @@ use std::process::ExitCode;
 use anyhow::{Result, anyhow, bail};
 use serde_json::{Value, json};
 use wmr_model::Named;
-use wmr_runner::output::{ResultRow, ResultsWriter, param_columns};
+use wmr_runner::execute::RowSink;
+use wmr_runner::output::JournalSink;
+use wmr_runner::output::{ResultRow, param_columns};
 use wmr_runner::params::ParamRef;
 use wmr_runner::scenario::{Scenario, parse_overrides};
 use wmr_runner::sensitivity::{self, FactorValues, OnMissing, SensitivityQuery, SensitivityResult};
 use wmr_runner::table::{ResultsTable, format_number};
-use wmr_runner::worst::{Bound, Evaluation, WorstQuery, search, worst as wmr_search_worst};
+use wmr_runner::worst::{Bound, WorstQuery, score, search_with};
+
+use crate::search_folder::{Opened, Request, SearchFolder};
 
 use crate::cli::{OnMissingArg, SensitivityArgs, SensitivityFormat, WorstArgs};
 
@@ -300,10 +305,6 @@ pub fn worst(args: WorstArgs) -> Result<ExitCode> {
     let base = base.with(&overrides).map_err(|e| anyhow!("--set: {e}"))?;
     let name = file.as_ref().map_or("worst".to_owned(), |f| f.name.clone());
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&name));
-    let table_path = out.join("runs.parquet");
-    if table_path.exists() && !args.force {
-        bail!("{}: exists; pass --force to replace it", table_path.display());
-    }
     let query = WorstQuery { metric: metric.clone(), bounds: bounds.clone(), budget, restarts, seed };
     let mut scenarios = Vec::new();
     for p in &presets {
@@ -311,93 +312,240 @@ pub fn worst(args: WorstArgs) -> Result<ExitCode> {
         scenarios.push(base.with(&preset).map_err(|e| anyhow!("--preset {p}: {e}"))?);
     }
     if let Some(threads) = args.threads {
-        rayon::ThreadPoolBuilder::new().num_threads(threads.clamp(1, 1024)).build_global().ok();
+        if !(1..=crate::sweep_command::MAX_THREADS).contains(&threads) {
+            bail!(
+                "--threads {threads}: expected 1 to {} worker threads (default: one per core)",
+                crate::sweep_command::MAX_THREADS
+            );
+        }
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build_global().ok();
     }
-    let started = std::time::Instant::now();
-    let results: Vec<Vec<Evaluation>> = scenarios.iter().map(|s| search(s, &query)).collect();
+    let search = WorstSearch {
+        args: &args,
+        name,
+        text,
+        description: file.map(|f| f.description).unwrap_or_default(),
+        query,
+        presets,
+        scenarios,
+    };
+    let created = crate::sweep_command::create_folder(&out)?;
+    let result = worst_in_folder(&search, &out);
+    if result.is_err()
+        && let Some(top) = created
+    {
+        crate::sweep_command::remove_if_unused(&out, &top);
+    }
+    result
+}
 
-    // The table: one row per evaluation, the bounded parameters as columns.
-    let params: Vec<ParamRef> = bounds.iter().map(|b| b.path).collect();
-    let columns = param_columns(&params);
-    std::fs::create_dir_all(&out).map_err(|e| anyhow!("{}: cannot create: {e}", out.display()))?;
-    let mut writer = ResultsWriter::create(&table_path, columns.clone(), HashMap::new())?;
-    let mut index = 0u64;
-    let mut counts: BTreeMap<String, usize> = BTreeMap::new();
-    for (preset, evaluations) in presets.iter().zip(&results) {
-        for e in evaluations {
-            *counts.entry(e.record.status.as_str().to_owned()).or_default() += 1;
-            writer.push(ResultRow {
-                index,
-                run_id: e.scenario.run_id(),
-                block: preset.clone(),
-                replicate: 0,
-                preset: e.scenario.preset.name().into_owned(),
-                trajectory: e.scenario.trajectory.name().into_owned(),
-                params: columns.iter().map(|c| c.extract(&e.scenario)).collect(),
-                record: e.record.clone(),
-                design_role: None,
-                design_sample: None,
-                generation: Some(e.restart),
-                evaluation: Some(e.evaluation),
-            })?;
-            index += 1;
+/// A validated `wmr worst`: the file, the query and one base scenario per controller.
+struct WorstSearch<'a> {
+    args: &'a WorstArgs,
+    name: String,
+    text: String,
+    description: String,
+    query: WorstQuery,
+    presets: Vec<String>,
+    scenarios: Vec<Scenario>,
+}
+
+/// The command that continues a worst-case search.
+fn worst_resume_command(args: &WorstArgs, out: &std::path::Path) -> String {
+    let mut cmd = String::from("wmr worst");
+    if let Some(spec) = &args.spec {
+        cmd += &format!(" {}", spec.display());
+    }
+    cmd += &format!(" --out {} --resume", out.display());
+    if let Some(m) = &args.metric {
+        cmd += &format!(" --metric {m}");
+    }
+    if !args.presets.is_empty() {
+        cmd += &format!(" --preset {}", args.presets.join(","));
+    }
+    for b in &args.bounds {
+        cmd += &format!(" --bound {b}");
+    }
+    for (flag, v) in [("--budget", args.budget), ("--restarts", args.restarts)] {
+        if let Some(v) = v {
+            cmd += &format!(" {flag} {v}");
         }
     }
+    if let Some(seed) = args.seed {
+        cmd += &format!(" --seed {seed}");
+    }
+    for s in &args.set {
+        cmd += &format!(" --set {s}");
+    }
+    cmd
+}
+
+/// One evaluation as the summary needs it: controller, slot, scenario, status, value.
+type Seen = (usize, wmr_runner::worst::Slot, Scenario, wmr_runner::simulation::Status, f64);
+
+fn worst_in_folder(search: &WorstSearch<'_>, out: &std::path::Path) -> Result<ExitCode> {
+    use std::sync::Mutex;
+    use std::sync::atomic::Ordering;
+    let args = search.args;
+    let query = &search.query;
+    let params: Vec<ParamRef> = query.bounds.iter().map(|b| b.path).collect();
+    let columns = param_columns(&params);
+    let schema = std::sync::Arc::new(wmr_runner::output::results_schema(&columns, HashMap::new()));
+    let flags = json!({
+        "metric": query.metric,
+        "presets": search.presets,
+        "bounds": query.bounds.iter().map(|b| json!([b.path.path(), b.low, b.high])).collect::<Vec<_>>(),
+        "budget": query.budget,
+        "restarts": query.restarts,
+        "seed": query.seed,
+        "set": args.set,
+    });
+    let folder = match SearchFolder::open(Request {
+        dir: out,
+        what: "worst-case search",
+        spec_text: &search.text,
+        flags: flags.clone(),
+        runs: (search.presets.len() * query.budget) as u64,
+        schema: schema.clone(),
+        metric: Some(&query.metric),
+        resume: args.resume,
+        force: args.force,
+        quiet: args.quiet,
+        resume_command: worst_resume_command(args, out),
+    })? {
+        Opened::Complete => return Ok(ExitCode::SUCCESS),
+        Opened::Open(folder) => *folder,
+    };
+    let already = folder.known.len();
+    let durable = wmr_runner::journal::WriterOptions {
+        max_delay: std::time::Duration::from_secs_f64(args.durable_every),
+        ..Default::default()
+    };
+    let sink =
+        Mutex::new(JournalSink::new(folder.journal.writer(schema.clone(), durable)?, schema.clone(), columns.clone()));
+    let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    let seen: Mutex<Vec<Seen>> = Mutex::new(Vec::new());
+    let stop = &folder.stop;
+    let limits = wmr_runner::simulation::Limits { stop: Some(stop), timeout: None, max_steps: None };
+    let started = std::time::Instant::now();
+    let metric_position = wmr_model::METRICS.iter().position(|m| m.name == query.metric);
+    for (p, base) in search.scenarios.iter().enumerate() {
+        if stop.load(Ordering::Relaxed) {
+            break;
+        }
+        let evaluate = |slot: wmr_runner::worst::Slot,
+                        scenario: &Scenario,
+                        workspace: &mut wmr_runner::simulation::Workspace| {
+            if stop.load(Ordering::Relaxed) {
+                return None;
+            }
+            let id = scenario.run_id();
+            if let Some((known, o)) = folder.known.get(&slot.index)
+                && *known == id
+            {
+                let v = score(o.status, o.value);
+                seen.lock().expect("no panic holds the lock").push((p, slot, *scenario, o.status, v));
+                return Some(v);
+            }
+            let record = wmr_runner::simulation::simulate_within(scenario, workspace, &mut wmr_model::NoProbe, limits)?;
+            let value = metric_position.and_then(|k| record.metrics.as_ref().and_then(|m| m.values()[k]));
+            let v = score(record.status, value);
+            seen.lock().expect("no panic holds the lock").push((p, slot, *scenario, record.status, v));
+            let row = ResultRow {
+                index: slot.index,
+                run_id: id,
+                block: search.presets[p].clone(),
+                replicate: 0,
+                preset: scenario.preset.name().into_owned(),
+                trajectory: scenario.trajectory.name().into_owned(),
+                params: columns.iter().map(|c| c.extract(scenario)).collect(),
+                record,
+                design_role: None,
+                design_sample: None,
+                generation: Some(slot.restart),
+                evaluation: Some(slot.evaluation),
+            };
+            let mut sink = sink.lock().expect("no panic holds the lock");
+            if let Err(e) = RowSink::push(&mut *sink, row).and_then(|_| RowSink::tick(&mut *sink)) {
+                failure.lock().expect("no panic holds the lock").get_or_insert(e);
+                stop.store(true, Ordering::Relaxed);
+                return None;
+            }
+            Some(v)
+        };
+        search_with(base, query, (p * query.budget) as u64, &evaluate);
+    }
+    sink.into_inner().expect("no panic holds the lock").flush()?;
+    if let Some(e) = failure.into_inner().expect("no panic holds the lock") {
+        return Err(e);
+    }
+    let interrupted = stop.load(Ordering::Relaxed);
+    let (counts, rows) = folder.counts()?;
     let manifest = json!({
-        "name": name,
+        "name": search.name,
         "kind": "worst",
         "spec_file": args.spec.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
-        "spec_text": text,
-        "description": file.as_ref().map(|f| f.description.clone()).unwrap_or_default(),
-        "metric": metric,
-        "bounds": bounds.iter().map(|b| json!([b.path.path(), b.low, b.high])).collect::<Vec<_>>(),
-        "budget": budget,
-        "restarts": restarts,
-        "seed": seed,
+        "spec_text": search.text,
+        "spec_hash": wmr_runner::manifest::spec_hash(&search.text),
+        "description": search.description,
+        "flags": flags,
+        "metric": query.metric,
+        "bounds": query.bounds.iter().map(|b| json!([b.path.path(), b.low, b.high])).collect::<Vec<_>>(),
+        "budget": query.budget,
+        "restarts": query.restarts,
+        "seed": query.seed,
         "set": args.set,
-        "runs": index,
-        "rows": index,
-        "status_counts": counts,
-        "interrupted": false,
+        "runs": rows,
+        "rows": rows,
+        "status_counts": counts.iter().cloned().collect::<BTreeMap<String, u64>>(),
+        "interrupted": interrupted,
         "tool": format!("wmr {}", env!("CARGO_PKG_VERSION")),
         "build": wmr_runner::manifest::build_id(),
         "elapsed_s": started.elapsed().as_secs_f64(),
         "parameter_columns": columns.iter().map(|c| json!([c.name, c.param.path()])).collect::<Vec<_>>(),
     });
-    let manifest_text = serde_json::to_string(&manifest)?;
-    writer.finish(&[("wmr.manifest".to_owned(), manifest_text), ("wmr.status".to_owned(), "complete".to_owned())])?;
-    std::fs::write(out.join("manifest.json"), serde_json::to_string_pretty(&manifest)? + "\n")?;
+    if let Some(code) = folder.finish(&manifest, interrupted)? {
+        return Ok(code);
+    }
 
     // The worst case per controller.
-    let mut header = vec!["preset".to_owned(), metric.clone(), "status".to_owned()];
-    header.extend(bounds.iter().map(|b| b.path.path()));
+    let mut seen = seen.into_inner().expect("no panic holds the lock");
+    seen.sort_by_key(|(p, slot, ..)| (*p, slot.restart, slot.evaluation));
+    let mut header = vec!["preset".to_owned(), query.metric.clone(), "status".to_owned()];
+    header.extend(query.bounds.iter().map(|b| b.path.path()));
     header.push("runs".into());
-    let rows: Vec<Vec<String>> = presets
+    let lines: Vec<Vec<String>> = search
+        .presets
         .iter()
-        .zip(&results)
-        .filter_map(|(p, ev)| {
-            let w = wmr_search_worst(ev)?;
-            let mut line = vec![p.clone(), if w.value.is_finite() { format_number(w.value) } else { "∞".into() }];
-            line.push(w.record.status.as_str().to_owned());
-            line.extend(bounds.iter().map(|b| shown(&b.path.read(&w.scenario))));
-            line.push(ev.len().to_string());
+        .enumerate()
+        .filter_map(|(p, name)| {
+            let mine: Vec<&Seen> = seen.iter().filter(|e| e.0 == p).collect();
+            let w = mine[wmr_runner::worst::worst_position(mine.iter().map(|e| e.4))?];
+            let mut line = vec![name.clone(), if w.4.is_finite() { format_number(w.4) } else { "∞".into() }];
+            line.push(w.3.as_str().to_owned());
+            line.extend(query.bounds.iter().map(|b| shown(&b.path.read(&w.2))));
+            line.push(mine.len().to_string());
             Some(line)
         })
         .collect();
+    let resumed = if already > 0 { format!(" ({already} from the journal)") } else { String::new() };
     println!(
-        "worst case of {metric} per controller: Nelder–Mead, {restarts} restart(s), budget {budget} runs each; {} runs in {:.1} s -> {}\n",
-        index,
+        "worst case of {} per controller: Nelder–Mead, {} restart(s), budget {} runs each; {rows} runs{resumed} in {:.1} s -> {}\n",
+        query.metric,
+        query.restarts,
+        query.budget,
         started.elapsed().as_secs_f64(),
-        table_path.display()
+        out.join(crate::search_folder::TABLE).display()
     );
     let widths: Vec<usize> = (0..header.len())
-        .map(|k| rows.iter().map(|r| r[k].chars().count()).chain([header[k].chars().count()]).max().unwrap_or(0))
+        .map(|k| lines.iter().map(|r| r[k].chars().count()).chain([header[k].chars().count()]).max().unwrap_or(0))
         .collect();
-    for line in std::iter::once(&header).chain(&rows) {
+    for line in std::iter::once(&header).chain(&lines) {
         let cells: Vec<String> = line.iter().zip(&widths).map(|(c, w)| format!("{c:<w$}")).collect();
         println!("{}", cells.join("  ").trim_end());
     }
-    Ok(ExitCode::SUCCESS)
+    let failed: u64 = counts.iter().filter(|(s, _)| s == "failed" || s == "timeout").map(|(_, c)| c).sum();
+    Ok(if failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }
 
 /// The crossings on one line of the lattice: the other axes' values, then each

@@ -399,9 +399,21 @@ pub struct WorstArgs {
     /// Output folder [default: results/NAME/ with NAME from the file, or results/worst].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Replace an existing table.
+    /// Start over in a folder that holds a table or an interrupted search (the old table
+    /// stays until the new search completes); with --resume, resume despite a changed
+    /// file, flags or build.
     #[arg(long)]
     pub force: bool,
+    /// Continue the interrupted search in the output folder: nothing that finished is
+    /// computed again.
+    #[arg(long)]
+    pub resume: bool,
+    /// Print nothing but errors and the worst cases.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Make finished rows durable (fsynced in the journal) at least this often, in seconds.
+    #[arg(long, value_name = "SECONDS", default_value_t = 2.0, value_parser = positive_seconds)]
+    pub durable_every: f64,
     /// Worker threads [default: one per core].
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,

@@ -4,37 +4,26 @@
 //! are replayed from the journal's outcomes and only missing runs are simulated), and
 //! `runs.parquet` written from the journal only at the end.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::HashMap;
 use std::path::Path;
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, anyhow, bail};
-use arrow_array::Array;
-use arrow_array::cast::AsArray;
-use arrow_array::types::{Float64Type, UInt64Type};
-use serde_json::{Map, Value, json};
-use wmr_model::Named;
+use anyhow::{Result, anyhow, bail};
+use serde_json::{Value, json};
 use wmr_runner::execute::{ExecuteOptions, RowSink, Runs, execute_runs};
 use wmr_runner::explore::file::{ExploreSpec, Overrides};
 use wmr_runner::explore::{Boundary, Explorer, GenerationRuns, Outcome, Stop};
-use wmr_runner::journal::{Journal, JournalIdentity, OpenMode, WriterOptions, schema_hash};
-use wmr_runner::lock::FolderLock;
-use wmr_runner::manifest::{MANIFEST_KEY, STATUS_KEY, build_id, spec_hash};
+use wmr_runner::journal::WriterOptions;
+use wmr_runner::manifest::{build_id, spec_hash};
 use wmr_runner::output::{JournalSink, ResultRow, param_columns, results_schema};
 use wmr_runner::scenario::parse_overrides;
-use wmr_runner::simulation::Status;
 
 use crate::cli::ExploreArgs;
-use crate::sweep_command::{MAX_THREADS, create_folder, remove_if_unused, table_manifest, table_status};
-
-/// The results table's name in an output folder.
-const TABLE: &str = "runs.parquet";
-
-/// The run id and outcome of every finished run, by run index.
-type Known = HashMap<u64, (String, Outcome)>;
+use crate::search_folder::{Known, Opened, Request, SearchFolder, TABLE};
+use crate::sweep_command::{MAX_THREADS, create_folder, remove_if_unused};
 
 /// Runs `wmr explore`.
 pub fn explore(args: ExploreArgs) -> Result<ExitCode> {
@@ -121,100 +110,33 @@ impl RowSink for Recording<'_> {
     }
 }
 
-/// The outcomes of the runs in the journal.
-fn read_known(journal: &Journal, schema: &arrow_schema::SchemaRef, boundary: &Boundary) -> Result<Known> {
-    let mut known = Known::new();
-    let metric = boundary.metric().map(str::to_owned);
-    journal.read(schema, |batch| {
-        let index = batch.column_by_name("index").expect("journal rows have an index").as_primitive::<UInt64Type>();
-        let ids = wmr_runner::table::text_values(batch.column_by_name("run_id").expect("rows have a run id"));
-        let statuses = wmr_runner::table::text_values(batch.column_by_name("status").expect("rows have a status"));
-        let values =
-            metric.as_ref().and_then(|m| batch.column_by_name(m)).map(|c| c.as_primitive::<Float64Type>().clone());
-        let (Some(ids), Some(statuses)) = (ids, statuses) else { return Ok(()) };
-        for i in 0..batch.num_rows() {
-            let status = statuses[i].as_deref().and_then(Status::from_name).unwrap_or(Status::Failed);
-            let value = values.as_ref().filter(|v| v.is_valid(i)).map(|v| v.value(i)).filter(|v| v.is_finite());
-            let value = if status == Status::Ok { value } else { None };
-            known.insert(index.value(i), (ids[i].clone().unwrap_or_default(), Outcome { status, value }));
-        }
-        Ok(())
-    })?;
-    Ok(known)
-}
-
 fn in_folder(args: &ExploreArgs, spec: &ExploreSpec, dir: &Path, threads: usize) -> Result<ExitCode> {
-    let _lock = FolderLock::acquire(dir)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register_conditional_shutdown(signal, 130, Arc::clone(&stop))
-            .and_then(|_| signal_hook::flag::register(signal, Arc::clone(&stop)))
-            .context("cannot install the interrupt handler")?;
-    }
     let search = &spec.search;
-    let table = dir.join(TABLE);
-    let journal_exists = Journal::exists(dir);
-    let complete_table = table.exists() && table_status(&table)? == "complete";
     let flags = recorded_flags(args);
-    if args.resume && !journal_exists && complete_table {
-        let manifest = table_manifest(&table)?;
-        if manifest["spec_hash"].as_str() != Some(spec_hash(&spec.text).as_str()) || manifest["flags"] != flags {
-            bail!(
-                "{} is complete but holds another search (another file or flags); pass --force without --resume to replace it",
-                table.display()
-            );
-        }
-        if !args.quiet {
-            eprintln!("wmr: {} is complete; nothing to resume", table.display());
-        }
-        return Ok(ExitCode::SUCCESS);
-    }
-    let mode = if args.resume {
-        OpenMode::Resume { force: args.force }
-    } else if journal_exists && !args.force {
-        bail!(
-            "{} holds an interrupted search; continue it with `{}`, or pass --force to start over",
-            dir.display(),
-            resume_command(args, dir)
-        );
-    } else if complete_table && !args.force {
-        bail!(
-            "{} already holds a results table; pass --force to replace it (the old table stays until the new search completes), or --out DIR to write elsewhere",
-            dir.display()
-        );
-    } else {
-        OpenMode::Fresh
-    };
-
     let paths: Vec<_> = search.lattice.axes.iter().map(|a| a.path).collect();
     let columns = param_columns(&paths);
     let schema = Arc::new(results_schema(&columns, HashMap::new()));
     let per_point = search.boundary.runs_per_point() as u64;
     let capacity = (search.budget as u64).min(search.lattice.node_count().saturating_mul(per_point));
-    let mut extra = Map::new();
-    extra.insert("flags".into(), flags.clone());
-    let identity = JournalIdentity {
-        spec_hash: spec_hash(&spec.text),
-        build: build_id(),
+    let folder = match SearchFolder::open(Request {
+        dir,
+        what: "search",
+        spec_text: &spec.text,
+        flags: flags.clone(),
         runs: capacity,
-        schema_hash: schema_hash(&schema),
-        extra,
+        schema: schema.clone(),
+        metric: search.boundary.metric(),
+        resume: args.resume,
+        force: args.force,
+        quiet: args.quiet,
+        resume_command: resume_command(args, dir),
+    })? {
+        Opened::Complete => return Ok(ExitCode::SUCCESS),
+        Opened::Open(folder) => *folder,
     };
-    let journal = Journal::open(dir, identity, mode).map_err(|e| match e {
-        wmr_runner::journal::JournalError::Mismatch { .. } => {
-            anyhow!("{e}; pass --force to resume anyway, or resume with the build, file and flags that started it")
-        }
-        e => e.into(),
-    })?;
-    let recovery = journal.recover()?;
-    for (path, reason) in &recovery.discarded {
-        eprintln!("wmr: discarded a damaged journal part {} ({reason}); its runs are recomputed", path.display());
-    }
-    for change in journal.overridden() {
-        eprintln!("wmr: resuming despite a change: {change}");
-    }
-    let mut known =
-        if recovery.done_count() > 0 { read_known(&journal, &schema, &search.boundary)? } else { Known::new() };
+    let stop = Arc::clone(&folder.stop);
+    let table = dir.join(TABLE);
+    let mut known = folder.known.clone();
     let already = known.len();
 
     let lattice = &search.lattice;
@@ -248,7 +170,7 @@ fn in_folder(args: &ExploreArgs, spec: &ExploreSpec, dir: &Path, threads: usize)
     }
 
     let durable = WriterOptions { max_delay: Duration::from_secs_f64(args.durable_every), ..WriterOptions::default() };
-    let writer = journal.writer(schema.clone(), durable)?;
+    let writer = folder.journal.writer(schema.clone(), durable)?;
     let mut sink = JournalSink::new(writer, schema.clone(), columns.clone());
     let started = Instant::now();
     let mut explorer = Explorer::new(search.clone()).map_err(|e| anyhow!("{}: [explore] {e}", args.spec.display()))?;
@@ -315,15 +237,7 @@ fn in_folder(args: &ExploreArgs, spec: &ExploreSpec, dir: &Path, threads: usize)
     }
     sink.flush()?;
 
-    let after = journal.recover()?;
-    let mut counts: BTreeMap<String, u64> = BTreeMap::new();
-    for s in Status::ALL {
-        let c = after.count(s.as_str());
-        if c > 0 || s != Status::Timeout {
-            counts.insert(s.as_str().to_owned(), c);
-        }
-    }
-    let rows = after.done_count();
+    let (counts, rows) = folder.counts()?;
     let stop_reason = explorer.stopped();
     let dense = lattice.node_count() * per_point;
     let manifest = json!({
@@ -357,36 +271,9 @@ fn in_folder(args: &ExploreArgs, spec: &ExploreSpec, dir: &Path, threads: usize)
             "dense_runs": dense,
         },
     });
-    let text = serde_json::to_string(&manifest)?;
-    let status = if interrupted { "interrupted" } else { "complete" };
-    let metadata = vec![(MANIFEST_KEY.to_owned(), text), (STATUS_KEY.to_owned(), status.to_owned())];
-    let journal_dir = journal.dir().to_owned();
-    let write = |journal: &Journal| -> Result<()> {
-        journal.finalize(&table, schema.clone(), metadata.clone())?;
-        let path = dir.join("manifest.json");
-        let tmp = dir.join(".manifest.json.tmp");
-        std::fs::write(&tmp, serde_json::to_string_pretty(&manifest)? + "\n")
-            .and_then(|_| std::fs::rename(&tmp, &path))
-            .with_context(|| format!("cannot write {}", path.display()))
-    };
-    if interrupted {
-        if !complete_table {
-            write(&journal)?;
-        }
-        let kept = if complete_table {
-            format!("the previous complete table {} is untouched", table.display())
-        } else {
-            format!("{} holds them, marked interrupted", table.display())
-        };
-        eprintln!(
-            "wmr: interrupted after {rows} runs, all durable in {}; {kept}\nwmr: continue with: {}",
-            journal_dir.display(),
-            resume_command(args, dir)
-        );
-        return Ok(ExitCode::from(130));
+    if let Some(code) = folder.finish(&manifest, interrupted)? {
+        return Ok(code);
     }
-    write(&journal)?;
-    journal.remove()?;
     if !args.quiet {
         let counts: Vec<String> = counts.iter().map(|(k, v)| format!("{v} {k}")).collect();
         eprintln!(
@@ -405,6 +292,6 @@ fn in_folder(args: &ExploreArgs, spec: &ExploreSpec, dir: &Path, threads: usize)
             eprintln!("wmr: every point of the initial grid is on one side: widen the axes or refine the initial grid");
         }
     }
-    let failed = counts.get("failed").copied().unwrap_or(0) + counts.get("timeout").copied().unwrap_or(0);
+    let failed: u64 = counts.iter().filter(|(s, _)| s == "failed" || s == "timeout").map(|(_, c)| c).sum();
     Ok(if failed > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
 }

@@ -13,13 +13,27 @@ mod commands;
 mod explore_command;
 mod merge_command;
 mod progress;
+mod search_folder;
 mod sweep_command;
 
 use std::process::ExitCode;
 
 use clap::Parser;
 
+/// Restores the default action of SIGPIPE, so that output piped into `head` ends the
+/// program quietly, as for any Unix tool, instead of a panic in `println!` on the
+/// closed pipe (Rust starts programs with SIGPIPE ignored).
+#[allow(unsafe_code)]
+fn restore_sigpipe() {
+    // SAFETY: called first in `main`, before any other thread exists; SIG_DFL is a
+    // valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    restore_sigpipe();
     let args = cli::Cli::parse();
     match commands::dispatch(args) {
         Ok(code) => code,

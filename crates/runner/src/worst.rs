@@ -179,45 +179,88 @@ fn value_of(record: &RunRecord, metric: &str) -> f64 {
     score(record.status, k.and_then(|k| record.metrics.as_ref().and_then(|m| m.values()[k])))
 }
 
-/// Every evaluation of the search for the worst case of `base` (one controller), in
-/// restart order then evaluation order. The worst case is the evaluation with the
-/// largest value.
-pub fn search(base: &Scenario, query: &WorstQuery) -> Vec<Evaluation> {
+/// Where an evaluation stands in the results table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Slot {
+    /// Its run index.
+    pub index: u64,
+    /// The restart that asked for it.
+    pub restart: u32,
+    /// Its number within the restart, from 0.
+    pub evaluation: u32,
+}
+
+/// The search for the worst case of `base` (one controller), handing each candidate to
+/// `evaluate`, which returns the candidate's value ([`score`]) or `None` when the search
+/// is being stopped (then no further candidate is handed out).
+///
+/// Restart `r` owns the run indices `first_index + offset(r) ..` of its share of the
+/// budget (the shares in restart order), and its `e`-th evaluation has the index
+/// `first_index + offset(r) + e`. The search is a function of the values it receives,
+/// so the same values give the same slots on every execution: a journaled search
+/// resumes by answering finished slots from its journal.
+pub fn search_with(
+    base: &Scenario,
+    query: &WorstQuery,
+    first_index: u64,
+    evaluate: &(dyn Fn(Slot, &Scenario, &mut Workspace) -> Option<f64> + Sync),
+) {
     let d = query.bounds.len();
     let restarts = query.restarts.max(1);
     let mut rng = SplitMix64::new(query.seed);
     let starts: Vec<Vec<f64>> =
         (0..restarts).map(|r| if r == 0 { vec![1.0; d] } else { (0..d).map(|_| rng.next_f64()).collect() }).collect();
     let share = |r: usize| query.budget / restarts + usize::from(r < query.budget % restarts);
-    let per_restart: Vec<Vec<Evaluation>> = starts
-        .par_iter()
-        .enumerate()
-        .map(|(r, x0)| {
-            let mut workspace = Workspace::default();
-            let mut evaluations: Vec<Evaluation> = Vec::new();
-            nelder_mead(
-                |u| {
-                    let Ok(scenario) = scenario_at(base, &query.bounds, u) else { return f64::INFINITY };
-                    let record = simulate(&scenario, &mut workspace);
-                    let value = value_of(&record, &query.metric);
-                    evaluations.push(Evaluation {
-                        restart: r as u32,
-                        evaluation: evaluations.len() as u32,
-                        scenario,
-                        record,
-                        value,
-                    });
+    let offset = |r: usize| (0..r).map(share).sum::<usize>() as u64;
+    starts.par_iter().enumerate().for_each(|(r, x0)| {
+        let mut workspace = Workspace::default();
+        let mut evaluation = 0u32;
+        let mut stopped = false;
+        nelder_mead(
+            |u| {
+                if stopped {
+                    return f64::INFINITY;
+                }
+                let Ok(scenario) = scenario_at(base, &query.bounds, u) else { return f64::INFINITY };
+                let slot =
+                    Slot { index: first_index + offset(r) + u64::from(evaluation), restart: r as u32, evaluation };
+                evaluation += 1;
+                match evaluate(slot, &scenario, &mut workspace) {
                     // Nelder–Mead minimises: the negated metric.
-                    -value
-                },
-                x0,
-                0.25,
-                share(r),
-            );
-            evaluations
-        })
-        .collect();
-    per_restart.into_iter().flatten().collect()
+                    Some(value) => -value,
+                    None => {
+                        stopped = true;
+                        f64::INFINITY
+                    }
+                }
+            },
+            x0,
+            0.25,
+            share(r),
+        );
+    });
+}
+
+/// Every evaluation of the search for the worst case of `base` (one controller), in
+/// restart order then evaluation order, each simulated here. The worst case is the
+/// evaluation with the largest value.
+pub fn search(base: &Scenario, query: &WorstQuery) -> Vec<Evaluation> {
+    let evaluations = std::sync::Mutex::new(Vec::new());
+    search_with(base, query, 0, &|slot, scenario, workspace| {
+        let record = simulate(scenario, workspace);
+        let value = value_of(&record, &query.metric);
+        evaluations.lock().expect("no evaluation panics holding the lock").push(Evaluation {
+            restart: slot.restart,
+            evaluation: slot.evaluation,
+            scenario: *scenario,
+            record,
+            value,
+        });
+        Some(value)
+    });
+    let mut evaluations = evaluations.into_inner().expect("no evaluation panics holding the lock");
+    evaluations.sort_by_key(|e| (e.restart, e.evaluation));
+    evaluations
 }
 
 /// The position of the worst case among scores in search order: the largest, ties to
