@@ -197,11 +197,14 @@ fn an_advantage_boundary_runs_both_controllers_at_each_point() {
         .replace("levels = 3", "levels = 2");
     let spec = spec(&dir, &text);
     let adaptive = dir.join("adaptive");
-    let o = wmr().args(explore(&spec, &adaptive, &["--quiet"])).output().unwrap();
+    let o = wmr().args(explore(&spec, &adaptive, &[])).output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     let (columns, _, _) = read_columns(&adaptive.join("runs.parquet"));
     let presets = support::dictionary_strings(columns.iter().find(|(n, _)| n == "preset").unwrap().1.as_ref());
     assert_eq!(presets.len() % 2, 0);
+    // ISMC+STA ignores α and ε: one simulation serves every point.
+    let points = presets.len() / 2;
+    assert!(stderr(&o).contains(&format!("of {} distinct scenarios simulated", points + 1)), "{}", stderr(&o));
     assert!(presets.chunks(2).all(|p| p[0] == "fosmc-sta" && p[1] == "ismc-sta"));
     let dense = dir.join("dense");
     let o = wmr().args(explore(&spec, &dense, &["--initial", "17", "--levels", "0", "--quiet"])).output().unwrap();

@@ -425,6 +425,7 @@ fn worst_in_folder(search: &WorstSearch<'_>, out: &std::path::Path) -> Result<Ex
         Mutex::new(JournalSink::new(folder.journal.writer(schema.clone(), durable)?, schema.clone(), columns.clone()));
     let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
     let seen: Mutex<Vec<Seen>> = Mutex::new(Vec::new());
+    let records: Mutex<HashMap<String, wmr_runner::simulation::RunRecord>> = Mutex::new(HashMap::new());
     let stop = &folder.stop;
     let limits = wmr_runner::simulation::Limits { stop: Some(stop), timeout: None, max_steps: None };
     let started = std::time::Instant::now();
@@ -447,7 +448,18 @@ fn worst_in_folder(search: &WorstSearch<'_>, out: &std::path::Path) -> Result<Ex
                 seen.lock().expect("no panic holds the lock").push((p, slot, *scenario, o.status, v));
                 return Some(v);
             }
-            let record = wmr_runner::simulation::simulate_within(scenario, workspace, &mut wmr_model::NoProbe, limits)?;
+            // A point met again (Nelder–Mead often lands on the same face of the box) is
+            // copied: simulation is deterministic, so the row is the same either way.
+            let cached = records.lock().expect("no panic holds the lock").get(&id).cloned();
+            let record = match cached {
+                Some(record) => record,
+                None => {
+                    let record =
+                        wmr_runner::simulation::simulate_within(scenario, workspace, &mut wmr_model::NoProbe, limits)?;
+                    records.lock().expect("no panic holds the lock").insert(id.clone(), record.clone());
+                    record
+                }
+            };
             let value = metric_position.and_then(|k| record.metrics.as_ref().and_then(|m| m.values()[k]));
             let v = score(record.status, value);
             seen.lock().expect("no panic holds the lock").push((p, slot, *scenario, record.status, v));
@@ -528,9 +540,10 @@ fn worst_in_folder(search: &WorstSearch<'_>, out: &std::path::Path) -> Result<Ex
             Some(line)
         })
         .collect();
+    let distinct = records.into_inner().map_or(0, |r| r.len());
     let resumed = if already > 0 { format!(" ({already} from the journal)") } else { String::new() };
     println!(
-        "worst case of {} per controller: Nelder–Mead, {} restart(s), budget {} runs each; {rows} runs{resumed} in {:.1} s -> {}\n",
+        "worst case of {} per controller: Nelder–Mead, {} restart(s), budget {} runs each; {rows} runs{resumed}, {distinct} distinct scenarios simulated, in {:.1} s -> {}\n",
         query.metric,
         query.restarts,
         query.budget,

@@ -173,12 +173,19 @@ fn in_folder(args: &ExploreArgs, spec: &ExploreSpec, dir: &Path, threads: usize)
     let writer = folder.journal.writer(schema.clone(), durable)?;
     let mut sink = JournalSink::new(writer, schema.clone(), columns.clone());
     let started = Instant::now();
+    let cache = std::sync::Mutex::new(HashMap::new());
     let mut explorer = Explorer::new(search.clone()).map_err(|e| anyhow!("{}: [explore] {e}", args.spec.display()))?;
     let mut generations: Vec<Value> = Vec::new();
     let mut interrupted = false;
     let mut simulated = 0usize;
     while let Some(generation) = explorer.next_generation() {
-        let runs = GenerationRuns { search, base: &spec.base, generation: &generation, columns: &columns };
+        let runs = GenerationRuns {
+            search,
+            base: &spec.base,
+            generation: &generation,
+            columns: &columns,
+            cache: Some(&cache),
+        };
         let ids: Vec<String> =
             (0..runs.len()).map(|p| runs.scenario(p).map(|s| s.run_id()).unwrap_or_default()).collect();
         let index = |p: usize| (generation.first_run + p) as u64;
@@ -277,8 +284,9 @@ fn in_folder(args: &ExploreArgs, spec: &ExploreSpec, dir: &Path, threads: usize)
     if !args.quiet {
         let counts: Vec<String> = counts.iter().map(|(k, v)| format!("{v} {k}")).collect();
         eprintln!(
-            "wmr: {rows} runs ({}; {simulated} simulated now) in {} generations, {:.1} s -> {}",
+            "wmr: {rows} runs ({}; {simulated} new, of {} distinct scenarios simulated) in {} generations, {:.1} s -> {}",
             counts.join(", "),
+            cache.lock().map_or(0, |c| c.len()),
             explorer.generations(),
             started.elapsed().as_secs_f64(),
             dir.display()

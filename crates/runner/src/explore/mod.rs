@@ -829,6 +829,11 @@ pub struct GenerationRuns<'a> {
     pub generation: &'a Generation,
     /// The table's parameter columns.
     pub columns: &'a [ParamColumn],
+    /// Records of the runs simulated so far, by run id: a scenario met again (an
+    /// integral controller, which ignores α and ε, at every point of an advantage
+    /// search) is copied rather than simulated again. Simulation is deterministic, so
+    /// the row is the same either way.
+    pub cache: Option<&'a std::sync::Mutex<HashMap<String, RunRecord>>>,
 }
 
 impl GenerationRuns<'_> {
@@ -856,7 +861,20 @@ impl Runs for GenerationRuns<'_> {
         let block = preset.unwrap_or(self.base.preset).name().into_owned();
         let (run_id, preset, trajectory, params, record) = match self.scenario(position) {
             Ok(s) => {
-                let record = simulate_within(&s, workspace, &mut NoProbe, limits)?;
+                let id = s.run_id();
+                let cached = self.cache.and_then(|c| c.lock().ok()?.get(&id).cloned());
+                let record = match cached {
+                    Some(record) => record,
+                    None => {
+                        let record = simulate_within(&s, workspace, &mut NoProbe, limits)?;
+                        if let Some(c) = self.cache
+                            && let Ok(mut c) = c.lock()
+                        {
+                            c.insert(id, record.clone());
+                        }
+                        record
+                    }
+                };
                 let params = self.columns.iter().map(|c| c.extract(&s)).collect();
                 (s.run_id(), s.preset.name().into_owned(), s.trajectory.name().into_owned(), params, record)
             }
