@@ -402,19 +402,6 @@ fn the_report_of_a_worst_table_shows_each_controllers_worst_case() {
     );
 }
 
-/// Every column of two tables equal, apart from the wall time of each run.
-fn same_rows(a: &Path, b: &Path) {
-    let (left, _, _) = support::read_columns(a);
-    let (right, _, _) = support::read_columns(b);
-    assert_eq!(left.len(), right.len());
-    for ((name, x), (other, y)) in left.iter().zip(&right) {
-        assert_eq!(name, other);
-        if name != "wall_time" {
-            assert_eq!(x.to_data(), y.to_data(), "column {name} differs");
-        }
-    }
-}
-
 #[test]
 fn a_worst_case_search_is_journaled_and_resumes_exactly() {
     use std::process::Stdio;
@@ -467,7 +454,7 @@ fn a_worst_case_search_is_journaled_and_resumes_exactly() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let resumed = String::from_utf8_lossy(&o.stdout).into_owned();
     assert!(resumed.contains("from the journal)"), "{resumed}");
-    same_rows(&reference.join("runs.parquet"), &killed.join("runs.parquet"));
+    support::assert_same_rows(&reference.join("runs.parquet"), &killed.join("runs.parquet"));
     // The same worst cases are printed (the header line differs by its timing).
     let table = |s: &str| s.lines().skip(1).map(str::to_owned).collect::<Vec<_>>();
     assert_eq!(table(&summary), table(&resumed));

@@ -9,9 +9,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use arrow_array::Array;
 use arrow_array::cast::AsArray;
-use support::{Columns, journal_parts, read_columns, stderr, stdout};
+use support::{journal_parts, read_columns, stderr, stdout};
 
 fn wmr() -> Command {
     Command::new(env!("CARGO_BIN_EXE_wmr"))
@@ -55,18 +54,6 @@ fn explore(spec: &Path, out: &Path, extra: &[&str]) -> Vec<String> {
 fn json(o: &Output) -> serde_json::Value {
     assert!(o.status.success(), "{}", stderr(o));
     serde_json::from_str(&stdout(o)).unwrap()
-}
-
-fn same_table(a: &Path, b: &Path) {
-    let (left, _, _) = read_columns(a);
-    let (right, _, _) = read_columns(b);
-    let names = |t: &Columns| t.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
-    assert_eq!(names(&left), names(&right));
-    for ((name, x), (_, y)) in left.iter().zip(&right) {
-        if name != "wall_time" {
-            assert_eq!(x.to_data(), y.to_data(), "column {name} differs");
-        }
-    }
 }
 
 fn wait_for(child: &mut Child, what: &str, ready: impl Fn() -> bool) {
@@ -143,7 +130,7 @@ fn the_refinement_finds_the_dense_grids_boundary_and_resumes_exactly() {
     let o = wmr().args(explore(&spec, &killed, &["--resume"])).output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("already done"), "{}", stderr(&o));
-    same_table(&adaptive.join("runs.parquet"), &killed.join("runs.parquet"));
+    support::assert_same_rows(&adaptive.join("runs.parquet"), &killed.join("runs.parquet"));
 
     // Ctrl-C: exit 130, the finished runs readable and marked, then an exact resume.
     let stopped = dir.join("stopped");
@@ -161,7 +148,7 @@ fn the_refinement_finds_the_dense_grids_boundary_and_resumes_exactly() {
         // The search finished before the signal arrived.
         assert!(o.status.success(), "{}", stderr(&o));
     }
-    same_table(&adaptive.join("runs.parquet"), &stopped.join("runs.parquet"));
+    support::assert_same_rows(&adaptive.join("runs.parquet"), &stopped.join("runs.parquet"));
 
     // A complete table: resume has nothing to do, a new search needs --force.
     let o = wmr().args(explore(&spec, &adaptive, &["--resume"])).output().unwrap();

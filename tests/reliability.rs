@@ -10,7 +10,7 @@ use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use arrow_array::Array;
-use support::{Columns, dictionary_strings, journal_parts, read_columns, stderr};
+use support::{dictionary_strings, journal_parts, read_columns, stderr};
 
 fn wmr() -> Command {
     Command::new(env!("CARGO_BIN_EXE_wmr"))
@@ -77,20 +77,6 @@ fn signal(child: &Child, name: &str) {
     assert!(Command::new("kill").args([name, &child.id().to_string()]).status().unwrap().success());
 }
 
-/// Asserts two tables hold the same rows with bit-identical values, apart from the
-/// wall time of each run.
-fn assert_same_table(a: &Path, b: &Path) {
-    let (left, _, _) = read_columns(a);
-    let (right, _, _) = read_columns(b);
-    let names = |t: &Columns| t.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
-    assert_eq!(names(&left), names(&right));
-    for ((name, x), (_, y)) in left.iter().zip(&right) {
-        if name != "wall_time" {
-            assert_eq!(x.to_data(), y.to_data(), "column {name} differs");
-        }
-    }
-}
-
 /// The reference: the same sweep, uninterrupted.
 fn reference(dir: &Path, spec: &Path) -> PathBuf {
     let out = dir.join("reference");
@@ -126,7 +112,7 @@ fn kill_9_at_several_points_then_resume_gives_the_uninterrupted_table() {
     let o = wmr().args(&resume).output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(!out.join(".journal").exists(), "a completed sweep removes its journal");
-    assert_same_table(&want, &out.join("runs.parquet"));
+    support::assert_same_rows(&want, &out.join("runs.parquet"));
     let (_, kv, _) = read_columns(&out.join("runs.parquet"));
     assert_eq!(kv["wmr.status"], "complete");
     let _ = std::fs::remove_dir_all(&dir);
@@ -159,7 +145,7 @@ fn sigint_and_sigterm_stop_promptly_mark_the_table_and_resume_exactly() {
         resume.push("--resume".into());
         let o = wmr().args(&resume).output().unwrap();
         assert!(o.status.success(), "{name}: {}", stderr(&o));
-        assert_same_table(&want, &out.join("runs.parquet"));
+        support::assert_same_rows(&want, &out.join("runs.parquet"));
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -193,7 +179,7 @@ fn a_damaged_journal_part_is_discarded_and_its_runs_recomputed() {
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stderr(&o);
     assert_eq!(text.matches("discarded a damaged journal part").count(), 2, "{text}");
-    assert_same_table(&want, &out.join("runs.parquet"));
+    support::assert_same_rows(&want, &out.join("runs.parquet"));
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -74,3 +74,17 @@ pub fn journal_parts(out: &std::path::Path) -> usize {
         })
         .unwrap_or(0)
 }
+
+/// Asserts that two tables hold the same rows with bit-identical values, apart from the
+/// wall time of each run.
+pub fn assert_same_rows(a: &std::path::Path, b: &std::path::Path) {
+    let (left, _, _) = read_columns(a);
+    let (right, _, _) = read_columns(b);
+    let names = |t: &Columns| t.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&left), names(&right));
+    for ((name, x), (_, y)) in left.iter().zip(&right) {
+        if name != "wall_time" {
+            assert_eq!(x.to_data(), y.to_data(), "column {name} differs");
+        }
+    }
+}
