@@ -602,6 +602,7 @@ pub fn boundary(args: crate::cli::BoundaryArgs) -> Result<ExitCode> {
     let dense = lattice.node_count() * search.boundary.runs_per_point() as u64;
     let grid = explored.map.labels_on(lattice.n);
     let inside = grid.iter().filter(|l| **l == Some(true)).count();
+    let outside = grid.iter().filter(|l| **l == Some(false)).count();
     let against = match &args.against {
         None => None,
         Some(path) => {
@@ -662,6 +663,7 @@ pub fn boundary(args: crate::cli::BoundaryArgs) -> Result<ExitCode> {
                 "stop": explored.stop,
                 "generations": explored.generations.iter().map(|(g, p, r)| json!({"generation": g, "points": p, "runs": r})).collect::<Vec<_>>(),
                 "inside_fraction": inside as f64 / grid.len().max(1) as f64,
+                "outside_fraction": outside as f64 / grid.len().max(1) as f64,
                 "crossings": per_axis.iter().enumerate().flat_map(|(k, list)| {
                     let axis = names[k].clone();
                     list.iter().map(move |(o, lo, hi, below)| json!({"axis": axis, "at": o, "low": num(*lo), "high": num(*hi), "below": below}))
@@ -686,7 +688,7 @@ pub fn boundary(args: crate::cli::BoundaryArgs) -> Result<ExitCode> {
             println!(
                 "  {inside_name}: {:.1} % of the box; {outside_name}: {:.1} %",
                 100.0 * inside as f64 / grid.len().max(1) as f64,
-                100.0 * (grid.len() - inside) as f64 / grid.len().max(1) as f64
+                100.0 * outside as f64 / grid.len().max(1) as f64
             );
             if let Some((path, runs, a)) = &against {
                 println!(

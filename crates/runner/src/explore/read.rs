@@ -52,6 +52,11 @@ pub fn read(table: &ResultsTable) -> Result<Explored, String> {
     let lattice = &spec.search.lattice;
     let nodes =
         table.uint("design_sample").ok_or_else(|| format!("{name}: no design_sample column (the lattice node)"))?;
+    if nodes.iter().any(Option::is_none) {
+        return Err(format!(
+            "{name}: rows without their lattice node (design_sample); run the search again with this build"
+        ));
+    }
     let boundary = &spec.search.boundary;
     let metric = boundary.metric().and_then(|m| table.float(m));
     let generations_column = table.uint("generation");

@@ -270,6 +270,7 @@ pub fn section(table: &ResultsTable) -> Option<String> {
     let dense = lattice.node_count() * search.boundary.runs_per_point() as u64;
     let grid = explored.map.labels_on(lattice.n);
     let inside = grid.iter().filter(|l| **l == Some(true)).count() as f64 / grid.len().max(1) as f64;
+    let outside = grid.iter().filter(|l| **l == Some(false)).count() as f64 / grid.len().max(1) as f64;
     let (inside_name, outside_name) = search.boundary.sides();
     let axes: Vec<String> = lattice.axes.iter().map(|a| format!("<code>{}</code>", escape(&a.path.path()))).collect();
     let _ = writeln!(
@@ -285,7 +286,7 @@ pub fn section(table: &ResultsTable) -> Option<String> {
         escape(&inside_name),
         100.0 * inside,
         escape(&outside_name),
-        100.0 * (1.0 - inside),
+        100.0 * outside,
         match explored.stop.as_deref() {
             Some("resolution") => String::new(),
             Some("budget") => " The budget stopped the search before the finest level: the boundary is known to the last complete level.".into(),
