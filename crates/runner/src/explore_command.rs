@@ -71,20 +71,20 @@ fn recorded_flags(args: &ExploreArgs) -> Value {
 /// The command that continues this search.
 fn resume_command(args: &ExploreArgs, out: &Path) -> String {
     let mut cmd = format!("wmr explore {} --out {} --resume", args.spec.display(), out.display());
-    for (flag, v) in
-        [("--initial", args.initial.map(|v| v.to_string())), ("--levels", args.levels.map(|v| v.to_string()))]
-            .into_iter()
-            .chain([("--budget", args.budget.map(|v| v.to_string()))])
-    {
+    let numbers = [
+        ("--initial", args.initial),
+        ("--levels", args.levels.map(|v| v as usize)),
+        ("--budget", args.budget),
+    ];
+    for (flag, v) in numbers {
         if let Some(v) = v {
             cmd += &format!(" {flag} {v}");
         }
     }
-    if args.halo {
-        cmd += " --halo";
-    }
-    if args.no_halo {
-        cmd += " --no-halo";
+    for (flag, on) in [("--halo", args.halo), ("--no-halo", args.no_halo)] {
+        if on {
+            cmd += &format!(" {flag}");
+        }
     }
     for s in &args.set {
         cmd += &format!(" --set {s}");
