@@ -174,6 +174,14 @@ impl ExploreSpec {
         let base =
             Scenario::from_toml(&base_text).map_err(|e| format!("{origin}: [base]: {}", e.message().trim_end()))?;
         let base = base.with(&overrides.set).map_err(|e| format!("--set: {e}"))?;
+        if let Some((p, _)) = overrides.set.iter().find(|(p, _)| p.parameter().path == "preset")
+            && matches!(boundary, Boundary::Advantage { .. })
+        {
+            return Err(format!(
+                "--set {}: {origin}: [explore] boundary chooses the presets of its runs; drop it",
+                p.path()
+            ));
+        }
         let mut axes = Vec::new();
         for (key, v) in &file.explore.axes {
             let path = ParamRef::parse(key).map_err(|e| at(format!("axes: `{key}`: {e}")))?;
@@ -189,6 +197,12 @@ impl ExploreSpec {
             let (low, high) = range.ok_or_else(|| {
                 at(format!("axes: `{key}`: expected [low, high], {{ linear = [low, high] }} or {{ log = [low, high] }}, got {v}"))
             })?;
+            if let Some((p, _)) = overrides.set.iter().find(|(p, _)| p.overlaps(&path)) {
+                return Err(format!(
+                    "--set {} overrides the axis `{key}` of {origin}: [explore] axes; drop it or edit the axis",
+                    p.path()
+                ));
+            }
             axes.push(Axis { path, low, high, log });
         }
         let initial = match overrides.initial {
@@ -300,5 +314,29 @@ levels = 3
             let e = parse(&text).unwrap_err();
             assert!(e.contains(expected) && !e.contains('\n'), "{e}\n  expected: {expected}");
         }
+    }
+
+    #[test]
+    fn a_parameter_is_set_in_one_place() {
+        let overlapping = GOOD.replace(
+            "\"surface.lambda\" = { log = [1, 20] }",
+            "\"fault.loss\" = [0, 0.5]\n\"fault.loss[0]\" = [0, 0.9]",
+        );
+        let e = parse(&overlapping).unwrap_err();
+        assert!(e.contains("axis `fault.loss[0]`: also set by the axis `fault.loss`"), "{e}");
+        assert!(parse(&overlapping.replace("\"fault.loss\" =", "\"fault.loss[1]\" =")).is_ok());
+        let with = |set: &str, text: &str| {
+            let set = crate::scenario::parse_overrides(&[set.to_owned()]).unwrap();
+            ExploreSpec::parse(Path::new("e.toml"), text, &Overrides { set, ..Overrides::default() })
+        };
+        let e = with("surface.lambda[1]=3", GOOD).unwrap_err();
+        assert!(e.contains("--set surface.lambda[1] overrides the axis `surface.lambda`"), "{e}");
+        assert!(with("surface.epsilon=0.7", GOOD).is_ok() && with("preset=ismc-sta", GOOD).is_ok());
+        let advantage = GOOD.replace(
+            "boundary = \"status\"",
+            "boundary = { metric = \"ise_x_post\", preset = \"fosmc-sta\", over = \"ismc-sta\" }",
+        );
+        let e = with("preset=ismc-era", &advantage).unwrap_err();
+        assert!(e.contains("--set preset") && e.contains("boundary") && !e.contains('\n'), "{e}");
     }
 }

@@ -256,12 +256,16 @@ impl Lattice {
                     axes.len()
                 ))
             })? as usize;
-        let mut seen = HashSet::new();
         let mut values = Vec::with_capacity(axes.len());
-        for a in &axes {
+        for (k, a) in axes.iter().enumerate() {
             let why = |why: String| ExploreError::Axis { path: a.path.path(), why };
-            if !seen.insert(a.path.path()) {
-                return Err(why("given twice".into()));
+            // A vector written whole and one of its elements would set one value twice.
+            if let Some(other) = axes[..k].iter().find(|b| b.path.overlaps(&a.path)) {
+                return Err(why(if other.path == a.path {
+                    "given twice".into()
+                } else {
+                    format!("also set by the axis `{}`; set each parameter in one place", other.path.path())
+                }));
             }
             if !(a.low.is_finite() && a.high.is_finite() && a.low < a.high) {
                 return Err(why(format!("expected finite ends with low < high, got [{}, {}]", a.low, a.high)));
