@@ -219,6 +219,12 @@ impl ExploreSpec {
             None => positive(&origin, "budget", file.explore.budget, DEFAULT_BUDGET as i64)? as usize,
         };
         let halo = overrides.halo.or(file.explore.halo).unwrap_or(false);
+        // The initial grid against the budget before the lattice's values are computed.
+        let needed =
+            (initial as u64).checked_pow(axes.len() as u32).map(|n| n.saturating_mul(boundary.runs_per_point() as u64));
+        if let Some(needed) = needed.filter(|&n| initial >= 2 && axes.len() <= super::MAX_AXES && n > budget as u64) {
+            return Err(at(format!("budget = {budget}: the initial grid alone needs {needed} runs")));
+        }
         let lattice = Lattice::new(axes, initial, levels).map_err(|e| at(e.to_string()))?;
         // Every corner of the box must make a valid scenario, with every preset.
         for corner in 0..(1usize << lattice.dims()) {
@@ -338,5 +344,15 @@ levels = 3
         );
         let e = with("preset=ismc-era", &advantage).unwrap_err();
         assert!(e.contains("--set preset") && e.contains("boundary") && !e.contains('\n'), "{e}");
+    }
+
+    #[test]
+    fn an_initial_grid_above_the_budget_is_refused_before_the_lattice_is_built() {
+        let start = std::time::Instant::now();
+        let line = GOOD.replace("\"surface.lambda\" = { log = [1, 20] }\n", "");
+        let e =
+            parse(&line.replace("initial = 5", "initial = 67108864").replace("levels = 3", "levels = 0")).unwrap_err();
+        assert!(e.contains("budget = 100000: the initial grid alone needs 67108864 runs"), "{e}");
+        assert!(start.elapsed().as_secs_f64() < 1.0, "{:?}", start.elapsed());
     }
 }
