@@ -173,6 +173,11 @@ fn the_refinement_finds_the_dense_grids_boundary_and_resumes_exactly() {
     let o = wmr().args(explore(&spec, &adaptive, &["--resume", "--levels", "2"])).output().unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 
+    // Sensitivity indices need a sweep's design.
+    let o = run(&["sensitivity", adaptive.to_str().unwrap(), "--metric", "iae_x"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("a table of `wmr explore`, not of a sweep") && stderr(&o).trim().lines().count() == 1);
+
     // A row re-simulates from the table, and the report draws the boundary.
     let o = run(&["run", "--from", adaptive.to_str().unwrap(), "--index", "40", "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));

@@ -322,6 +322,14 @@ pub enum SensitivityError {
         /// The parser's message.
         message: String,
     },
+    /// A table written by another command than `wmr sweep`.
+    #[error("{table}: a table of `wmr {kind}`, not of a sweep; indices need a sweep file with a sensitivity design")]
+    NotASweep {
+        /// The table.
+        table: String,
+        /// The manifest's `kind`.
+        kind: String,
+    },
     /// No block has a sensitivity design.
     #[error("{0}: its sweep file has no sensitivity design (add a `[sensitivity]` table, see docs/sweep-spec.md)")]
     NoDesign(String),
@@ -365,6 +373,9 @@ fn group_text(group: &[(String, String)]) -> String {
 /// manifest.
 fn designs(table: &ResultsTable) -> Result<Vec<(String, crate::sweep::SensitivityBlock)>, SensitivityError> {
     let m = &table.manifest;
+    if let Some(kind) = m.raw["kind"].as_str().filter(|k| *k != "sweep") {
+        return Err(SensitivityError::NotASweep { table: table.display_name(), kind: kind.to_owned() });
+    }
     let path = if m.spec_file.is_empty() { format!("{}.toml", m.name) } else { m.spec_file.clone() };
     let sweep = Sweep::parse(Path::new(&path), &m.spec_text, DEFAULT_MAX_RUNS)
         .map_err(|e| SensitivityError::Spec { table: table.display_name(), message: e.to_string() })?;
