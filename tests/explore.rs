@@ -239,3 +239,34 @@ fn bad_explore_files_are_refused_in_one_line_and_leave_nothing() {
     assert_eq!(o.status.code(), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_forced_resume_of_another_search_keeps_none_of_its_runs_beyond_the_new_one() {
+    let dir = support::scratch("explore", "forced");
+    let spec = spec(&dir, SPEC);
+    let out = dir.join("out");
+    let args = ["explore", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threads", "1"];
+    let mut child = wmr().args(args).args(["--durable-every", "0.05"]).stderr(Stdio::null()).spawn().unwrap();
+    wait_for(&mut child, "three journal parts", || journal_parts(&out) >= 3);
+    child.kill().unwrap();
+    child.wait().unwrap();
+    // The same box with a boundary no point is inside of: the search ends with its
+    // initial grid of 25 runs, while the journal holds more runs of the old search.
+    let never = spec.with_file_name("never.toml");
+    std::fs::write(&never, SPEC.replace("boundary = \"status\"", "boundary = { metric = \"iae_x\", below = -1 }"))
+        .unwrap();
+    let o = wmr().args(explore(&never, &out, &["--resume", "--force"])).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let log = stderr(&o);
+    let done: usize = log.split(" runs already done").next().and_then(|s| s.rsplit(' ').next()?.parse().ok()).unwrap();
+    assert!(done > 25, "{}", stderr(&o));
+    let (columns, kv, _) = read_columns(&out.join("runs.parquet"));
+    assert_eq!(columns[0].1.len(), 25);
+    let manifest: serde_json::Value = serde_json::from_str(&kv["wmr.manifest"]).unwrap();
+    assert_eq!(manifest["runs"].as_u64(), Some(25));
+    let counted: u64 = manifest["status_counts"].as_object().unwrap().values().filter_map(|v| v.as_u64()).sum();
+    assert_eq!(counted, 25);
+    let b = json(&run(&["boundary", out.to_str().unwrap(), "--format", "json"]));
+    assert_eq!((b["runs"].as_u64(), b["stop"].as_str()), (Some(25), Some("no-boundary")));
+    let _ = std::fs::remove_dir_all(&dir);
+}

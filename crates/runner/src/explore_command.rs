@@ -315,15 +315,18 @@ fn in_folder(args: &ExploreArgs, spec: &ExploreSpec, dir: &Path, threads: usize)
     }
     sink.flush()?;
 
+    // Only the runs handed out belong to the table: a forced resume of another search
+    // may have left rows of indices beyond them in the journal.
     let after = journal.recover()?;
+    let handed_out = explorer.runs() as u64;
     let mut counts: BTreeMap<String, u64> = BTreeMap::new();
     for s in Status::ALL {
-        let c = after.count(s.as_str());
+        let c = (0..handed_out).filter(|&i| after.status(i) == Some(s.as_str())).count() as u64;
         if c > 0 || s != Status::Timeout {
             counts.insert(s.as_str().to_owned(), c);
         }
     }
-    let rows = after.done_count();
+    let rows = (0..handed_out).filter(|&i| after.is_done(i)).count() as u64;
     let stop_reason = explorer.stopped();
     let dense = lattice.node_count() * per_point;
     let manifest = json!({
@@ -362,7 +365,7 @@ fn in_folder(args: &ExploreArgs, spec: &ExploreSpec, dir: &Path, threads: usize)
     let metadata = vec![(MANIFEST_KEY.to_owned(), text), (STATUS_KEY.to_owned(), status.to_owned())];
     let journal_dir = journal.dir().to_owned();
     let write = |journal: &Journal| -> Result<()> {
-        journal.finalize(&table, schema.clone(), metadata.clone())?;
+        journal.finalize_below(&table, schema.clone(), metadata.clone(), handed_out)?;
         let path = dir.join("manifest.json");
         let tmp = dir.join(".manifest.json.tmp");
         std::fs::write(&tmp, serde_json::to_string_pretty(&manifest)? + "\n")

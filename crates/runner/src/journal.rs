@@ -1016,6 +1016,19 @@ impl Journal {
     /// [`recover`](Self::recover) first. The journal is left in place (see
     /// [`remove`](Self::remove)).
     pub fn finalize(&self, out: &Path, schema: SchemaRef, metadata: Vec<(String, String)>) -> Result<u64> {
+        self.finalize_below(out, schema, metadata, self.shared.runs)
+    }
+
+    /// [`finalize`](Self::finalize) with the rows of indices below `runs` only (at most
+    /// the run count): a caller whose runs end before the run count leaves out the rows
+    /// a forced resume adopted beyond them.
+    pub fn finalize_below(
+        &self,
+        out: &Path,
+        schema: SchemaRef,
+        metadata: Vec<(String, String)>,
+        runs: u64,
+    ) -> Result<u64> {
         let shared = &self.shared;
         let mut state = shared.lock();
         // Bound the number of parts read at once.
@@ -1031,7 +1044,7 @@ impl Journal {
         write_atomically(out, &temp, |file| {
             let mut writer = ArrowWriter::try_new(file, out_schema.clone(), Some(properties(&metadata)))
                 .map_err(parquet_error("write", out))?;
-            let rows = merge(&live, shared.runs, Some(schema.fields()), |batch| {
+            let rows = merge(&live, runs.min(shared.runs), Some(schema.fields()), |batch| {
                 let batch = RecordBatch::try_new(out_schema.clone(), batch.columns().to_vec())
                     .map_err(arrow_error("write", out))?;
                 writer.write(&batch).map_err(parquet_error("write", out))
