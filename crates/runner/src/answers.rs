@@ -411,12 +411,16 @@ type Crossing = (Vec<f64>, f64, f64, String);
 /// The crossings of an explore map along axis `last`, as printable records: the
 /// other axes' values, the two values of axis `last` the boundary passes between,
 /// and the side below.
-fn crossing_records(explored: &wmr_runner::explore::read::Explored, last: usize) -> Vec<Crossing> {
+fn crossing_records(
+    explored: &wmr_runner::explore::read::Explored,
+    grid: &[Option<bool>],
+    last: usize,
+) -> Vec<Crossing> {
     let lattice = &explored.map.lattice;
     let (inside, outside) = explored.spec.search.boundary.sides();
     let mut records: Vec<Crossing> = explored
         .map
-        .crossings(last)
+        .crossings_in(grid, last)
         .into_iter()
         .map(|(c, i, label)| {
             let others = (0..lattice.dims()).filter(|&k| k != last).map(|k| lattice.value(k, c[k])).collect();
@@ -451,7 +455,7 @@ pub fn boundary(args: crate::cli::BoundaryArgs) -> Result<ExitCode> {
             Some((path.display().to_string(), other.runs, agreement))
         }
     };
-    let per_axis: Vec<Vec<Crossing>> = (0..lattice.dims()).map(|k| crossing_records(&explored, k)).collect();
+    let per_axis: Vec<Vec<Crossing>> = (0..lattice.dims()).map(|k| crossing_records(&explored, &grid, k)).collect();
     let axes: Vec<String> = lattice
         .axes
         .iter()

@@ -719,8 +719,13 @@ impl BoundaryMap {
     /// pairs of neighbouring nodes whose labels differ, as (the other coordinates, the
     /// lower coordinate on axis `k`, the label there).
     pub fn crossings(&self, k: usize) -> Vec<(Coords, u32, bool)> {
+        self.crossings_in(&self.labels_on(self.lattice.n), k)
+    }
+
+    /// [`Self::crossings`] from the labels on this map's own lattice (`labels_on(n)`),
+    /// computed once for every axis.
+    pub fn crossings_in(&self, grid: &[Option<bool>], k: usize) -> Vec<(Coords, u32, bool)> {
         let n = self.lattice.n;
-        let grid = self.labels_on(n);
         let mut out = Vec::new();
         for id in 0..grid.len() as u64 {
             let c = self.lattice.coords(id);
@@ -1026,6 +1031,8 @@ mod tests {
         let agreement = compare(&adaptive.map(), &dense.map()).unwrap();
         assert_eq!(agreement.differing, 0);
         assert!(dense.runs() > 3 * adaptive.runs(), "{} {}", adaptive.runs(), dense.runs());
+        let (map, grid) = (adaptive.map(), adaptive.map().labels_on(33));
+        assert!((0..3).all(|k| map.crossings_in(&grid, k) == dense.map().crossings(k)));
     }
 
     #[test]
