@@ -270,3 +270,19 @@ fn a_forced_resume_of_another_search_keeps_none_of_its_runs_beyond_the_new_one()
     assert_eq!((b["runs"].as_u64(), b["stop"].as_str()), (Some(25), Some("no-boundary")));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_metric_no_run_has_is_named() {
+    let dir = support::scratch("explore", "null");
+    let text = SPEC
+        .replace("boundary = \"status\"", "boundary = { metric = \"pos_err_max_post\", below = 0.05 }")
+        .replace("[base]", "[base]\nfault.enabled = false\nsolver.duration = 2.0")
+        .replace("\"surface.epsilon\" = [0.05, 2.0]\n", "");
+    let spec = spec(&dir, &text);
+    let out = dir.join("out");
+    let o = wmr().args(explore(&spec, &out, &[])).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no run has a value of pos_err_max_post"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("widen the axes"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -390,6 +390,10 @@ fn in_folder(args: &ExploreArgs, spec: &ExploreSpec, dir: &Path, threads: usize)
     }
     write(&journal)?;
     journal.remove()?;
+    // A metric that no ok run has (a post-fault metric without a fault) puts every point
+    // outside.
+    let no_value = counts.get("ok").is_some_and(|&ok| ok > 0)
+        && !(0..handed_out).any(|i| known.get(&i).is_some_and(|(_, o)| o.value.is_some()));
     if !args.quiet {
         let counts: Vec<String> = counts.iter().map(|(k, v)| format!("{v} {k}")).collect();
         eprintln!(
@@ -404,7 +408,11 @@ fn in_folder(args: &ExploreArgs, spec: &ExploreSpec, dir: &Path, threads: usize)
             "wmr: stopped because {why}; a dense grid of the same resolution needs {dense} runs ({:.1}× as many)",
             dense as f64 / rows.max(1) as f64
         );
-        if matches!(stop_reason, Some(Stop::NoBoundary)) && explorer.generations() == 1 {
+        if let Some(metric) = search.boundary.metric().filter(|_| no_value) {
+            eprintln!(
+                "wmr: no run has a value of {metric} (e.g. a post-fault metric without a fault): every point is outside"
+            );
+        } else if matches!(stop_reason, Some(Stop::NoBoundary)) && explorer.generations() == 1 {
             eprintln!("wmr: every point of the initial grid is on one side: widen the axes or refine the initial grid");
         }
     }
