@@ -160,6 +160,11 @@ fn the_refinement_finds_the_dense_grids_boundary_and_resumes_exactly() {
     let o = wmr().args(explore(&spec, &adaptive, &["--resume", "--levels", "2"])).output().unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 
+    // Sensitivity indices need a sweep's design.
+    let o = run(&["sensitivity", adaptive.to_str().unwrap(), "--metric", "iae_x"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("a table of `wmr explore`, not of a sweep") && stderr(&o).trim().lines().count() == 1);
+
     // A row re-simulates from the table, and the report draws the boundary.
     let o = run(&["run", "--from", adaptive.to_str().unwrap(), "--index", "40", "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -222,5 +227,67 @@ fn bad_explore_files_are_refused_in_one_line_and_leave_nothing() {
     }
     let o = run(&["boundary", dir.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_forced_resume_of_another_search_keeps_none_of_its_runs_beyond_the_new_one() {
+    let dir = support::scratch("explore", "forced");
+    let spec = spec(&dir, SPEC);
+    let out = dir.join("out");
+    let args = ["explore", spec.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threads", "1"];
+    let mut child = wmr().args(args).args(["--durable-every", "0.05"]).stderr(Stdio::null()).spawn().unwrap();
+    // Rows durable in the journal (complete parts only; a part being written is a .tmp).
+    let rows = |out: &Path| -> usize {
+        std::fs::read_dir(out.join(".journal")).map_or(0, |d| {
+            d.flatten()
+                .filter(|e| e.file_name().to_string_lossy().ends_with(".parquet"))
+                .filter_map(|e| {
+                    let file = std::fs::File::open(e.path()).ok()?;
+                    let reader = parquet::file::reader::SerializedFileReader::new(file).ok()?;
+                    use parquet::file::reader::FileReader;
+                    Some(reader.metadata().file_metadata().num_rows() as usize)
+                })
+                .sum()
+        })
+    };
+    wait_for(&mut child, "more than 30 durable rows", || rows(&out) > 30);
+    child.kill().unwrap();
+    child.wait().unwrap();
+    // The same box with a boundary no point is inside of: the search ends with its
+    // initial grid of 25 runs, while the journal holds more runs of the old search.
+    let never = spec.with_file_name("never.toml");
+    std::fs::write(&never, SPEC.replace("boundary = \"status\"", "boundary = { metric = \"iae_x\", below = -1 }"))
+        .unwrap();
+    let o = wmr().args(explore(&never, &out, &["--resume", "--force"])).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let log = stderr(&o);
+    let done: usize =
+        log.split(" runs already done").next().and_then(|s| s.rsplit(' ').next()?.parse().ok()).expect(&log);
+    assert!(done > 25, "{}", stderr(&o));
+    let (columns, kv, _) = read_columns(&out.join("runs.parquet"));
+    assert_eq!(columns[0].1.len(), 25);
+    let manifest: serde_json::Value = serde_json::from_str(&kv["wmr.manifest"]).unwrap();
+    assert_eq!(manifest["runs"].as_u64(), Some(25));
+    let counted: u64 = manifest["status_counts"].as_object().unwrap().values().filter_map(|v| v.as_u64()).sum();
+    assert_eq!(counted, 25);
+    let b = json(&run(&["boundary", out.to_str().unwrap(), "--format", "json"]));
+    assert_eq!((b["runs"].as_u64(), b["stop"].as_str()), (Some(25), Some("no-boundary")));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_metric_no_run_has_is_named() {
+    let dir = support::scratch("explore", "null");
+    let text = SPEC
+        .replace("boundary = \"status\"", "boundary = { metric = \"pos_err_max_post\", below = 0.05 }")
+        .replace("[base]", "[base]\nfault.enabled = false\nsolver.duration = 2.0")
+        .replace("\"surface.epsilon\" = [0.05, 2.0]\n", "");
+    let spec = spec(&dir, &text);
+    let out = dir.join("out");
+    let o = wmr().args(explore(&spec, &out, &[])).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no run has a value of pos_err_max_post"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("widen the axes"), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&dir);
 }

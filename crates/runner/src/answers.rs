@@ -492,7 +492,8 @@ fn worst_in_folder(search: &WorstSearch<'_>, out: &std::path::Path) -> Result<Ex
         return Err(e);
     }
     let interrupted = stop.load(Ordering::Relaxed);
-    let (counts, rows) = folder.counts()?;
+    let capacity = (search.presets.len() * query.budget) as u64;
+    let (counts, rows) = folder.counts(capacity)?;
     let manifest = json!({
         "name": search.name,
         "kind": "worst",
@@ -516,7 +517,7 @@ fn worst_in_folder(search: &WorstSearch<'_>, out: &std::path::Path) -> Result<Ex
         "elapsed_s": started.elapsed().as_secs_f64(),
         "parameter_columns": columns.iter().map(|c| json!([c.name, c.param.path()])).collect::<Vec<_>>(),
     });
-    if let Some(code) = folder.finish(&manifest, interrupted)? {
+    if let Some(code) = folder.finish(&manifest, interrupted, capacity)? {
         return Ok(code);
     }
 
@@ -572,12 +573,16 @@ type Crossing = (Vec<f64>, f64, f64, String);
 /// The crossings of an explore map along axis `last`, as printable records: the
 /// other axes' values, the two values of axis `last` the boundary passes between,
 /// and the side below.
-fn crossing_records(explored: &wmr_runner::explore::read::Explored, last: usize) -> Vec<Crossing> {
+fn crossing_records(
+    explored: &wmr_runner::explore::read::Explored,
+    grid: &[Option<bool>],
+    last: usize,
+) -> Vec<Crossing> {
     let lattice = &explored.map.lattice;
     let (inside, outside) = explored.spec.search.boundary.sides();
     let mut records: Vec<Crossing> = explored
         .map
-        .crossings(last)
+        .crossings_in(grid, last)
         .into_iter()
         .map(|(c, i, label)| {
             let others = (0..lattice.dims()).filter(|&k| k != last).map(|k| lattice.value(k, c[k])).collect();
@@ -613,7 +618,7 @@ pub fn boundary(args: crate::cli::BoundaryArgs) -> Result<ExitCode> {
             Some((path.display().to_string(), other.runs, agreement))
         }
     };
-    let per_axis: Vec<Vec<Crossing>> = (0..lattice.dims()).map(|k| crossing_records(&explored, k)).collect();
+    let per_axis: Vec<Vec<Crossing>> = (0..lattice.dims()).map(|k| crossing_records(&explored, &grid, k)).collect();
     let axes: Vec<String> = lattice
         .axes
         .iter()

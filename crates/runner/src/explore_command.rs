@@ -71,11 +71,8 @@ fn recorded_flags(args: &ExploreArgs) -> Value {
 /// The command that continues this search.
 fn resume_command(args: &ExploreArgs, out: &Path) -> String {
     let mut cmd = format!("wmr explore {} --out {} --resume", args.spec.display(), out.display());
-    let numbers = [
-        ("--initial", args.initial),
-        ("--levels", args.levels.map(|v| v as usize)),
-        ("--budget", args.budget),
-    ];
+    let numbers =
+        [("--initial", args.initial), ("--levels", args.levels.map(|v| v as usize)), ("--budget", args.budget)];
     for (flag, v) in numbers {
         if let Some(v) = v {
             cmd += &format!(" {flag} {v}");
@@ -244,7 +241,10 @@ fn in_folder(args: &ExploreArgs, spec: &ExploreSpec, dir: &Path, threads: usize)
     }
     sink.flush()?;
 
-    let (counts, rows) = folder.counts()?;
+    // Only the runs handed out belong to the table: a forced resume of another search
+    // may have left rows of indices beyond them in the journal.
+    let handed_out = explorer.runs() as u64;
+    let (counts, rows) = folder.counts(handed_out)?;
     let stop_reason = explorer.stopped();
     let dense = lattice.node_count() * per_point;
     let manifest = json!({
@@ -258,7 +258,7 @@ fn in_folder(args: &ExploreArgs, spec: &ExploreSpec, dir: &Path, threads: usize)
         "set": args.set,
         "runs": rows,
         "rows": rows,
-        "status_counts": counts,
+        "status_counts": counts.iter().map(|(s, c)| (s.clone(), json!(c))).collect::<serde_json::Map<_, _>>(),
         "interrupted": interrupted,
         "tool": format!("wmr {}", env!("CARGO_PKG_VERSION")),
         "build": build_id(),
@@ -278,9 +278,13 @@ fn in_folder(args: &ExploreArgs, spec: &ExploreSpec, dir: &Path, threads: usize)
             "dense_runs": dense,
         },
     });
-    if let Some(code) = folder.finish(&manifest, interrupted)? {
+    if let Some(code) = folder.finish(&manifest, interrupted, handed_out)? {
         return Ok(code);
     }
+    // A metric that no ok run has (a post-fault metric without a fault) puts every point
+    // outside.
+    let ok = counts.iter().find(|(s, _)| s == "ok").map_or(0, |(_, c)| *c);
+    let no_value = ok > 0 && !(0..handed_out).any(|i| known.get(&i).is_some_and(|(_, o)| o.value.is_some()));
     if !args.quiet {
         let counts: Vec<String> = counts.iter().map(|(k, v)| format!("{v} {k}")).collect();
         eprintln!(
@@ -296,7 +300,11 @@ fn in_folder(args: &ExploreArgs, spec: &ExploreSpec, dir: &Path, threads: usize)
             "wmr: stopped because {why}; a dense grid of the same resolution needs {dense} runs ({:.1}× as many)",
             dense as f64 / rows.max(1) as f64
         );
-        if matches!(stop_reason, Some(Stop::NoBoundary)) && explorer.generations() == 1 {
+        if let Some(metric) = search.boundary.metric().filter(|_| no_value) {
+            eprintln!(
+                "wmr: no run has a value of {metric} (e.g. a post-fault metric without a fault): every point is outside"
+            );
+        } else if matches!(stop_reason, Some(Stop::NoBoundary)) && explorer.generations() == 1 {
             eprintln!("wmr: every point of the initial grid is on one side: widen the axes or refine the initial grid");
         }
     }

@@ -194,28 +194,32 @@ impl SearchFolder {
         })))
     }
 
-    /// Rows in the journal per status, in the order of [`Status::ALL`] (timeouts only
-    /// when there are some), and their total.
-    pub fn counts(&self) -> Result<(Vec<(String, u64)>, u64)> {
+    /// Rows in the journal of run indices below `runs` per status, in the order of
+    /// [`Status::ALL`] (timeouts only when there are some), and their total.
+    pub fn counts(&self, runs: u64) -> Result<(Vec<(String, u64)>, u64)> {
         let recovery = self.journal.recover()?;
+        let runs = runs.min(recovery.runs());
         let counts = Status::ALL
             .iter()
-            .map(|s| (s.as_str().to_owned(), recovery.count(s.as_str())))
+            .map(|s| {
+                (s.as_str().to_owned(), (0..runs).filter(|&i| recovery.status(i) == Some(s.as_str())).count() as u64)
+            })
             .filter(|(s, c)| *c > 0 || s != Status::Timeout.as_str())
             .collect();
-        Ok((counts, recovery.done_count()))
+        Ok((counts, (0..runs).filter(|&i| recovery.is_done(i)).count() as u64))
     }
 
-    /// Writes `runs.parquet` (with `manifest` in its metadata) and `manifest.json` from
-    /// the journal. A complete search then removes the journal; an interrupted one keeps
-    /// it, writes its table marked interrupted only when no complete table is there to
-    /// protect, prints how to continue, and returns exit code 130.
-    pub fn finish(self, manifest: &Value, interrupted: bool) -> Result<Option<ExitCode>> {
+    /// Writes `runs.parquet` (with `manifest` in its metadata; the rows of run indices
+    /// below `runs`) and `manifest.json` from the journal. A complete search then
+    /// removes the journal; an interrupted one keeps it, writes its table marked
+    /// interrupted only when no complete table is there to protect, prints how to
+    /// continue, and returns exit code 130.
+    pub fn finish(self, manifest: &Value, interrupted: bool, runs: u64) -> Result<Option<ExitCode>> {
         let text = serde_json::to_string(manifest)?;
         let status = if interrupted { "interrupted" } else { "complete" };
         let metadata = vec![(MANIFEST_KEY.to_owned(), text), (STATUS_KEY.to_owned(), status.to_owned())];
         let write = |journal: &Journal| -> Result<()> {
-            journal.finalize(&self.table, self.schema.clone(), metadata.clone())?;
+            journal.finalize_below(&self.table, self.schema.clone(), metadata.clone(), runs)?;
             let path = self.table.with_file_name("manifest.json");
             let tmp = self.table.with_file_name(".manifest.json.tmp");
             let written = std::fs::write(&tmp, serde_json::to_string_pretty(manifest)? + "\n")
@@ -236,7 +240,8 @@ impl SearchFolder {
             } else {
                 format!("{} holds them, marked interrupted", self.table.display())
             };
-            let rows = self.journal.recover()?.done_count();
+            let recovery = self.journal.recover()?;
+            let rows = (0..runs.min(recovery.runs())).filter(|&i| recovery.is_done(i)).count();
             eprintln!(
                 "wmr: interrupted after {rows} runs, all durable in {}; {kept}\nwmr: continue with: {}",
                 self.journal.dir().display(),
