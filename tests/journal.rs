@@ -395,7 +395,7 @@ fn identity_mismatch_is_refused_with_what_changed_and_accepted_with_force() {
     assert!(matches!(&err, JournalError::Mismatch { changes, .. } if changes.len() == 3), "{err:?}");
     assert!(message.starts_with(&format!("cannot resume from {}: ", Journal::dir_in(&out).display())), "{message}");
     for part in [
-        "the sweep file changed since the journal was started (spec hash 1a2b3c4d5e6f… → 3c4d5e6f7081…)",
+        "the sweep or search file changed since the journal was started (spec hash 1a2b3c4d5e6f… → 3c4d5e6f7081…)",
         "another build of wmr (0.1.0 abc123 → 0.1.0 def456)",
         "the run count changed (666 → 700)",
     ] {

@@ -429,7 +429,7 @@ pub fn scenario_from_results(args: &RunArgs) -> Result<Scenario> {
     let origin = replay::origin_of(&table)?;
     let rebuilt = replay::scenario_of(&table, &origin, row)?;
     eprintln!(
-        "wmr: run #{} ({}) of {}, rebuilt from its sweep file",
+        "wmr: run #{} ({}) of {}, rebuilt from the file in its manifest",
         table.index(row),
         table.run_id(row),
         table.display_name()

@@ -244,7 +244,7 @@ impl JournalIdentity {
         let mut out = Vec::new();
         if stored.spec_hash != self.spec_hash {
             out.push(format!(
-                "the sweep file changed since the journal was started (spec hash {})",
+                "the sweep or search file changed since the journal was started (spec hash {})",
                 hash_change(&stored.spec_hash, &self.spec_hash)
             ));
         }
@@ -1432,7 +1432,7 @@ mod tests {
         assert_eq!(
             new.changes_since(&old),
             vec![
-                "the sweep file changed since the journal was started (spec hash 1a2b3c4d5e6f… → 3c4d5e6f7a8b…)",
+                "the sweep or search file changed since the journal was started (spec hash 1a2b3c4d5e6f… → 3c4d5e6f7a8b…)",
                 "another build of wmr (0.1.0 abc123 → 0.1.0 def456)",
                 "the run count changed (666 → 700)",
                 "`seed` changed (1 → 2)",

@@ -72,7 +72,7 @@ fn plane(explored: &Explored, x: usize, y: usize, z: Option<(usize, u32)>) -> St
     let px = |i: f64| LEFT + i * cw;
     let py = |j: f64| TOP + HEIGHT - j * ch;
     let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" font-family=\"sans-serif\" font-size=\"11\">\n<defs><clipPath id=\"plot-{x}{y}{}\"><rect x=\"{LEFT}\" y=\"{TOP}\" width=\"{WIDTH}\" height=\"{HEIGHT}\"/></clipPath></defs>\n<g clip-path=\"url(#plot-{x}{y}{})\" shape-rendering=\"crispEdges\">\n",
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" font-family=\"sans-serif\" font-size=\"11\">\n<defs><clipPath id=\"plot-{x}{y}{}\"><rect x=\"{LEFT}\" y=\"{TOP}\" width=\"{WIDTH}\" height=\"{HEIGHT}\"/></clipPath></defs>\n<g clip-path=\"url(#plot-{x}{y}{})\">\n<g shape-rendering=\"crispEdges\">\n",
         LEFT + WIDTH + 16.0,
         TOP + HEIGHT + 44.0,
         z.map_or(0, |(_, c)| c + 1),
@@ -103,6 +103,7 @@ fn plane(explored: &Explored, x: usize, y: usize, z: Option<(usize, u32)>) -> St
             i = e + 1;
         }
     }
+    s.push_str("</g>\n");
     // The boundary: the edge between two neighbouring cells of different labels.
     let mut path = String::new();
     for j in 0..m {
@@ -130,14 +131,14 @@ fn plane(explored: &Explored, x: usize, y: usize, z: Option<(usize, u32)>) -> St
         let c = lattice.coords(*id);
         let _ = writeln!(
             s,
-            "<circle cx=\"{:.2}\" cy=\"{:.2}\" r=\"1.5\" fill=\"{}\"/>",
+            "<circle cx=\"{:.2}\" cy=\"{:.2}\" r=\"1.6\" fill=\"{}\" stroke=\"#333\" stroke-width=\"0.35\"/>",
             px(f64::from(c[x]) * scale),
             py(f64::from(c[y]) * scale),
             hex(viridis(f64::from(*g) / last))
         );
     }
     let _ =
-        writeln!(s, "<path d=\"{path}\" stroke=\"#222\" stroke-width=\"1.6\" fill=\"none\" shape-rendering=\"auto\"/>");
+        writeln!(s, "<path d=\"{path}\" stroke=\"#222\" stroke-width=\"1.6\" fill=\"none\"/>");
     s.push_str("</g>\n");
     let _ = writeln!(
         s,
@@ -193,7 +194,7 @@ fn strip(explored: &Explored) -> String {
     let height = 20.0 + row * generations as f64;
     let px = |t: f64| LEFT + t * WIDTH;
     let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" font-family=\"sans-serif\" font-size=\"11\">\n",
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" font-family=\"sans-serif\" font-size=\"11\" shape-rendering=\"crispEdges\">\n",
         LEFT + WIDTH + 16.0,
         TOP + height + 40.0
     );
@@ -328,10 +329,14 @@ pub fn section(table: &ResultsTable) -> Option<String> {
                 let c = (t * (lattice.initial - 1) / (lattice.initial.min(5) - 1).max(1)) as u32 * side0;
                 let _ = writeln!(
                     s,
-                    "<figure>{}<figcaption>slice {} = {}</figcaption></figure>",
+                    "<figure>{}<figcaption>slice {}</figcaption></figure>",
                     plane(&explored, 0, 1, Some((2, c))),
-                    escape(&lattice.axes[2].path.path()),
-                    format_number(lattice.value(2, c))
+                    escape(&{
+                        let unit = parameter_unit(&lattice.axes[2].path.path());
+                        let value = format_number(lattice.value(2, c));
+                        let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
+                        format!("{} = {value}{unit}", lattice.axes[2].path.path())
+                    })
                 );
             }
         }
