@@ -137,8 +137,7 @@ fn plane(explored: &Explored, x: usize, y: usize, z: Option<(usize, u32)>) -> St
             hex(viridis(f64::from(*g) / last))
         );
     }
-    let _ =
-        writeln!(s, "<path d=\"{path}\" stroke=\"#222\" stroke-width=\"1.6\" fill=\"none\"/>");
+    let _ = writeln!(s, "<path d=\"{path}\" stroke=\"#222\" stroke-width=\"1.6\" fill=\"none\"/>");
     s.push_str("</g>\n");
     let _ = writeln!(
         s,
