@@ -33,7 +33,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Report(args) => crate::analysis::report(args),
         Command::Merge(args) => crate::merge_command::merge(args),
         Command::Sensitivity(args) => crate::answers::sensitivity(args),
-        Command::Worst(args) => crate::answers::worst(args),
+        Command::Worst(args) => crate::worst_command::worst(args),
         Command::Explore(args) => crate::explore_command::explore(args),
         Command::Boundary(args) => crate::answers::boundary(args),
     }

@@ -14,29 +14,7 @@ use crate::output::{ParamColumn, ResultRow};
 use crate::simulation::{Limits, RunRecord, Workspace, simulate_within};
 use crate::sweep::Sweep;
 
-/// Where finished rows go.
-pub trait RowSink {
-    /// Takes one row (in index order, except after an interruption).
-    fn push(&mut self, row: ResultRow) -> anyhow::Result<()>;
-    /// Called about ten times a second: a durable sink flushes what has waited long
-    /// enough.
-    fn tick(&mut self) -> anyhow::Result<()> {
-        Ok(())
-    }
-}
-
-impl RowSink for crate::output::ResultsWriter {
-    fn push(&mut self, row: ResultRow) -> anyhow::Result<()> {
-        crate::output::ResultsWriter::push(self, row).map_err(Into::into)
-    }
-}
-
-impl RowSink for Vec<ResultRow> {
-    fn push(&mut self, row: ResultRow) -> anyhow::Result<()> {
-        Vec::push(self, row);
-        Ok(())
-    }
-}
+pub use crate::output::RowSink;
 
 /// Receives the progress of a sweep as events, on the calling thread of [`execute`]; the
 /// binary draws a bar or writes log lines from them, the library never prints.

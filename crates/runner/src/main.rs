@@ -15,6 +15,7 @@ mod merge_command;
 mod progress;
 mod search_folder;
 mod sweep_command;
+mod worst_command;
 
 use std::process::ExitCode;
 

@@ -1,6 +1,7 @@
-//! The Parquet boundary: one schema function for results tables, a writer that turns
-//! ordered rows into record batches and row groups as they arrive (memory stays bounded
-//! whatever the sweep's size), and the trace writer of `wmr run --trace`.
+//! The Parquet boundary: one schema function for results tables, [`RowSink`] (where
+//! finished rows go), a writer that turns ordered rows into record batches and row
+//! groups as they arrive (memory stays bounded whatever the sweep's size), the journal
+//! sink, and the trace writer of `wmr run --trace`.
 //!
 //! Files are written under a `.partial` name and renamed into place when closed, so a
 //! reader never sees a half-written table.
@@ -324,6 +325,30 @@ pub fn rows_to_batch(
     RecordBatch::try_new(schema.clone(), arrays)
 }
 
+/// Where finished rows go.
+pub trait RowSink {
+    /// Takes one row (in index order, except after an interruption).
+    fn push(&mut self, row: ResultRow) -> anyhow::Result<()>;
+    /// Called about ten times a second: a durable sink flushes what has waited long
+    /// enough.
+    fn tick(&mut self) -> anyhow::Result<()> {
+        Ok(())
+    }
+}
+
+impl RowSink for ResultsWriter {
+    fn push(&mut self, row: ResultRow) -> anyhow::Result<()> {
+        ResultsWriter::push(self, row).map_err(Into::into)
+    }
+}
+
+impl RowSink for Vec<ResultRow> {
+    fn push(&mut self, row: ResultRow) -> anyhow::Result<()> {
+        Vec::push(self, row);
+        Ok(())
+    }
+}
+
 /// Rows into a durable journal: finished rows are gathered into a batch at each tick of
 /// the executor (about ten times a second) and handed to the [`JournalWriter`], which
 /// makes them durable within its delay (two seconds by default).
@@ -357,7 +382,7 @@ impl JournalSink {
     }
 }
 
-impl crate::execute::RowSink for JournalSink {
+impl RowSink for JournalSink {
     fn push(&mut self, row: ResultRow) -> anyhow::Result<()> {
         self.pending.push(row);
         if self.pending.len() >= BATCH_ROWS {
