@@ -366,7 +366,7 @@ impl Baseline {
     pub fn parse(path: &Path, text: &str) -> Result<Self, BaselineError> {
         let root: toml::Table = toml::from_str(text).map_err(|e| BaselineError::Syntax {
             path: path.to_owned(),
-            line: e.span().map_or(1, |s| text[..s.start.min(text.len())].matches('\n').count() + 1),
+            line: crate::sweep::spec::error_line(text, &e).unwrap_or(1),
             message: e.message().trim().to_owned(),
         })?;
         let p = Parser { path };

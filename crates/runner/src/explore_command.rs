@@ -183,14 +183,18 @@ fn in_folder(args: &ExploreArgs, spec: &ExploreSpec, dir: &Path, threads: usize)
             columns: &columns,
             cache: Some(&cache),
         };
-        let ids: Vec<String> =
-            (0..runs.len()).map(|p| runs.scenario(p).map(|s| s.run_id()).unwrap_or_default()).collect();
         let index = |p: usize| (generation.first_run + p) as u64;
-        let todo = |p: usize| known.get(&index(p)).is_none_or(|(id, _)| *id != ids[p]);
-        let todo_count = (0..runs.len()).filter(|&p| todo(p)).count();
+        // A run is done when the journal holds a row of its index made from its scenario.
+        let marks: Vec<bool> = (0..runs.len())
+            .map(|p| {
+                known
+                    .get(&index(p))
+                    .is_none_or(|(id, _)| runs.scenario(p).map(|s| s.run_id()).unwrap_or_default() != *id)
+            })
+            .collect();
+        let todo_count = marks.iter().filter(|&&m| m).count();
         let t0 = Instant::now();
         if todo_count > 0 {
-            let marks: Vec<bool> = (0..runs.len()).map(todo).collect();
             let todo = |p: usize| marks[p];
             let options = ExecuteOptions {
                 threads,

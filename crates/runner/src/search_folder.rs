@@ -24,12 +24,12 @@ use arrow_schema::SchemaRef;
 use serde_json::{Map, Value};
 use wmr_model::Named;
 use wmr_runner::explore::Outcome;
-use wmr_runner::journal::{Journal, JournalIdentity, OpenMode, schema_hash};
+use wmr_runner::journal::{Journal, JournalIdentity, schema_hash};
 use wmr_runner::lock::FolderLock;
 use wmr_runner::manifest::{MANIFEST_KEY, STATUS_KEY, build_id, spec_hash};
 use wmr_runner::simulation::Status;
 
-use crate::sweep_command::{table_manifest, table_status};
+use crate::sweep_command::{install_stop, open_mode, table_manifest, table_status};
 
 /// The results table's name in an output folder.
 pub const TABLE: &str = "runs.parquet";
@@ -121,13 +121,7 @@ impl SearchFolder {
         let Request { dir, what, spec_text, flags, runs, schema, metric, resume, force, quiet, resume_command } =
             request;
         let lock = FolderLock::acquire(dir)?;
-        let stop = Arc::new(AtomicBool::new(false));
-        for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-            // A second signal exits at once; what is durable stays intact.
-            signal_hook::flag::register_conditional_shutdown(signal, 130, Arc::clone(&stop))
-                .and_then(|_| signal_hook::flag::register(signal, Arc::clone(&stop)))
-                .context("cannot install the interrupt handler")?;
-        }
+        let stop = install_stop()?;
         let table = dir.join(TABLE);
         let journal_exists = Journal::exists(dir);
         let complete_table = table.exists() && table_status(&table)? == "complete";
@@ -144,21 +138,7 @@ impl SearchFolder {
             }
             return Ok(Opened::Complete);
         }
-        let mode = if resume {
-            OpenMode::Resume { force }
-        } else if journal_exists && !force {
-            bail!(
-                "{} holds an interrupted {what}; continue it with `{resume_command}`, or pass --force to start over",
-                dir.display()
-            );
-        } else if complete_table && !force {
-            bail!(
-                "{} already holds a results table; pass --force to replace it (the old table stays until the new {what} completes), or --out DIR to write elsewhere",
-                dir.display()
-            );
-        } else {
-            OpenMode::Fresh
-        };
+        let mode = open_mode(dir, what, resume, force, (journal_exists, complete_table), &resume_command)?;
         let mut extra = Map::new();
         extra.insert("flags".into(), flags);
         let identity = JournalIdentity {

@@ -195,6 +195,46 @@ fn resume_command(args: &SweepArgs, top: &Path, shard: Option<Shard>) -> String 
     cmd
 }
 
+/// A stop flag that Ctrl-C and SIGTERM set; a second signal exits at once (exit 130),
+/// and what is durable stays intact.
+pub(crate) fn install_stop() -> Result<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(signal, 130, Arc::clone(&stop))
+            .and_then(|_| signal_hook::flag::register(signal, Arc::clone(&stop)))
+            .context("cannot install the interrupt handler")?;
+    }
+    Ok(stop)
+}
+
+/// How to open the journal of the output folder `dir` of a `what` (`sweep`, `search`),
+/// given whether it holds a journal and a complete table: resume when asked, else refuse
+/// to overwrite either without `--force` (naming `resume_command`), else start fresh.
+pub(crate) fn open_mode(
+    dir: &Path,
+    what: &str,
+    resume: bool,
+    force: bool,
+    (journal_exists, complete_table): (bool, bool),
+    resume_command: &str,
+) -> Result<OpenMode> {
+    if resume {
+        Ok(OpenMode::Resume { force })
+    } else if journal_exists && !force {
+        bail!(
+            "{} holds an interrupted {what}; continue it with `{resume_command}`, or pass --force to start over",
+            dir.display()
+        );
+    } else if complete_table && !force {
+        bail!(
+            "{} already holds a results table; pass --force to replace it (the old table stays until the new {what} completes), or --out DIR to write elsewhere",
+            dir.display()
+        );
+    } else {
+        Ok(OpenMode::Fresh)
+    }
+}
+
 fn in_folder(
     args: &SweepArgs,
     sweep: &Sweep,
@@ -207,13 +247,7 @@ fn in_folder(
     let range = shard.map_or(0..sweep.len() as u64, |s| s.range.clone());
     let runs = (range.end - range.start) as usize;
     let _lock = FolderLock::acquire(dir)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        // A second signal exits at once; what is durable stays intact.
-        signal_hook::flag::register_conditional_shutdown(signal, 130, Arc::clone(&stop))
-            .and_then(|_| signal_hook::flag::register(signal, Arc::clone(&stop)))
-            .context("cannot install the interrupt handler")?;
-    }
+    let stop = install_stop()?;
 
     let table = dir.join(TABLE);
     let journal_exists = Journal::exists(dir);
@@ -235,25 +269,17 @@ fn in_folder(
         }
         return Ok(ExitCode::SUCCESS);
     }
-    let mode = if resuming {
-        if !journal_exists && !complete_table && !args.quiet {
-            eprintln!("wmr: nothing to resume in {}; starting the sweep", dir.display());
-        }
-        OpenMode::Resume { force: args.force }
-    } else if journal_exists && !args.force {
-        bail!(
-            "{} holds an interrupted sweep; continue it with `{}`, or pass --force to start over",
-            dir.display(),
-            resume_command(args, top, shard.map(|s| s.shard))
-        );
-    } else if complete_table && !args.force {
-        bail!(
-            "{} already holds a results table; pass --force to replace it (the old table stays until the new sweep completes), or --out DIR to write elsewhere",
-            dir.display()
-        );
-    } else {
-        OpenMode::Fresh
-    };
+    if resuming && !journal_exists && !complete_table && !args.quiet {
+        eprintln!("wmr: nothing to resume in {}; starting the sweep", dir.display());
+    }
+    let mode = open_mode(
+        dir,
+        "sweep",
+        resuming,
+        args.force,
+        (journal_exists, complete_table),
+        &resume_command(args, top, shard.map(|s| s.shard)),
+    )?;
 
     let columns = param_columns(&sweep.varied());
     let mut provenance = Provenance::new(sweep, threads);

@@ -90,7 +90,7 @@ pub fn worst(args: WorstArgs) -> Result<ExitCode> {
         Some(path) => {
             let text = std::fs::read_to_string(path).map_err(|e| anyhow!("{}: cannot read: {e}", path.display()))?;
             let file: WorstFile = toml::from_str(&text).map_err(|e| {
-                let line = e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+                let line = wmr_runner::sweep::spec::error_line(&text, &e);
                 anyhow!(
                     "{}:{}: {}",
                     path.display(),

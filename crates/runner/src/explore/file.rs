@@ -165,7 +165,7 @@ impl ExploreSpec {
     pub fn parse(path: &Path, text: &str, overrides: &Overrides) -> Result<Self, String> {
         let origin = path.display().to_string();
         let file: File = toml::from_str(text).map_err(|e| {
-            let line = e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+            let line = crate::sweep::spec::error_line(text, &e);
             format!("{origin}:{}: {}", line.map_or(String::new(), |l| l.to_string()), e.message().trim_end())
         })?;
         let at = |what: String| format!("{origin}: [explore] {what}");

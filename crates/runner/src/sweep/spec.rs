@@ -6,6 +6,11 @@ use indexmap::IndexMap;
 use serde::Deserialize;
 use toml::Spanned;
 
+/// The line (from 1) of `text` where a TOML error starts, if the error has a position.
+pub fn error_line(text: &str, error: &toml::de::Error) -> Option<usize> {
+    error.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
+}
+
 /// A table of dotted keys to values, in document order, each with its position.
 pub type Entries = IndexMap<String, Spanned<toml::Value>>;
 
