@@ -304,13 +304,8 @@ impl Ctx<'_> {
         format!("<p class=\"legend\">{}</p>", items.join(" "))
     }
 
-    /// Re-simulates row `row`, keeping about `points` samples over `span` seconds.
-    fn simulate(
-        &mut self,
-        row: usize,
-        points: usize,
-        span: Option<f64>,
-    ) -> Result<(Scenario, Trace, RunRecord), ReplayError> {
+    /// Re-simulates row `row` for a chart, keeping every step (see [`trace_stride`]).
+    fn simulate(&mut self, row: usize) -> Result<(Scenario, Trace, RunRecord), ReplayError> {
         if self.sweep.is_none() {
             self.sweep = Some(replay::origin_of(self.table));
         }
@@ -319,13 +314,21 @@ impl Ctx<'_> {
             Err(e) => return Err(e.clone()),
         };
         let scenario = replay::scenario_of(self.table, sweep, row)?;
-        let span = span.unwrap_or(scenario.solver.duration);
-        let every = ((span / scenario.solver.step) / points as f64).ceil().max(1.0) as usize;
-        let mut trace = Trace::new(every);
+        let mut trace = Trace::new(trace_stride(&scenario));
         let record = simulate_with_probe(&scenario, &mut Workspace::default(), &mut trace);
         self.simulations += 1;
         Ok((scenario, trace, record))
     }
+}
+
+/// Largest number of steps a chart's trace keeps (27 columns: 216 MB at this size).
+pub const TRACE_STEPS: usize = 1_000_000;
+
+/// The stride at which a chart records `scenario`'s steps: every step up to
+/// [`TRACE_STEPS`], so that the charts' min/max envelope sees every oscillation; beyond
+/// that (runs of more than a million steps), one step in `stride`.
+pub fn trace_stride(scenario: &Scenario) -> usize {
+    scenario.solver.steps().div_ceil(TRACE_STEPS).max(1)
 }
 
 fn column(trace: &Trace, name: &str) -> Vec<f64> {

@@ -107,7 +107,7 @@ pub(crate) fn fault_response(ctx: &mut Ctx<'_>) -> String {
             let rows = (0..ctx.table.len())
                 .filter(|&i| ctx.table.text_at("trajectory", i) == t && ctx.table.text_at("preset", i) == p);
             let Some(row) = best_row(ctx, rows, metric, false) else { continue };
-            let (scenario, trace, _) = match ctx.simulate(row, 3000, Some(6.0)) {
+            let (scenario, trace, _) = match ctx.simulate(row) {
                 Ok(x) => x,
                 Err(e) => {
                     let note = format!("cannot re-simulate run {}: {e}", ctx.table.index(row));
@@ -209,7 +209,7 @@ pub(crate) fn runs_section(ctx: &mut Ctx<'_>, chosen: &[(String, usize)]) -> Str
             escape(&desc.join(", ")),
             escape(t.status(row))
         );
-        let (scenario, trace, record) = match ctx.simulate(row, 2000, None) {
+        let (scenario, trace, record) = match ctx.simulate(row) {
             Ok(x) => x,
             Err(e) => {
                 let note = format!("cannot re-simulate run {}: {e}", t.index(row));

@@ -116,9 +116,7 @@ pub fn plot(args: PlotArgs) -> Result<ExitCode> {
     } else {
         scenario_from(&args.run)?
     };
-    // About 3000 points per curve, whatever the run's length.
-    let every = (scenario.solver.steps() / 3000).max(1);
-    let mut trace = Trace::new(every);
+    let mut trace = Trace::new(wmr_report::trace_stride(&scenario));
     let record = simulate_with_probe(&scenario, &mut Workspace::default(), &mut trace);
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     for (name, svg, caption) in wmr_report::figure_set(&scenario, &trace) {
