@@ -42,7 +42,7 @@ METRICS = [
     "ise_x", "iae_x", "itae_x", "ise_y", "iae_y", "itae_y",
     "ise_theta", "iae_theta", "itae_theta",
     "ise_x_post", "iae_x_post", "itae_x_post", "ise_y_post", "iae_y_post", "itae_y_post",
-    "ise_v", "ise_omega", "pos_err_max_post", "pos_err_final", "recovery_time",
+    "ise_v", "ise_omega", "pos_err_max_post", "pos_err_final", "recovery_time", "convergence_time",
     "effort", "tau_peak", "chatter_right", "chatter_left", "fault_est_rms",
 ]
 # Defined only when the run has post-fault samples.
@@ -52,7 +52,9 @@ POST_FAULT = [
 ]
 # Also undefined when the run never recovered.
 RECOVERY = "recovery_time"
-ALWAYS = [m for m in METRICS if m not in POST_FAULT and m != RECOVERY]
+# Undefined when the error never settles before the fault (or the fault starts at t = 0).
+CONVERGENCE = "convergence_time"
+ALWAYS = [m for m in METRICS if m not in POST_FAULT and m not in (RECOVERY, CONVERGENCE)]
 CATEGORICAL = ["block", "preset", "trajectory", "status"]
 # Parameter columns of scenario parameters whose default is unset (null): rows that
 # leave them at the default have no value there.

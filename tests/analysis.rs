@@ -12,7 +12,7 @@ use support::{stderr, stdout};
 use wmr_model::Metrics;
 use wmr_runner::analysis::query::{BestQuery, Excluded, Filter, QueryError, best};
 use wmr_runner::run::rows::{ParamColumn, ParamKind, ResultRow, write_table};
-use wmr_scenario::simulation::{RunRecord, Status};
+use wmr_scenario::simulation::{Divergence, Phase, RunRecord, Status};
 use wmr_store::manifest::{Kind, Manifest, TableStatus};
 use wmr_store::table::{Cell, Completeness, ResultsTable, TableError};
 
@@ -72,6 +72,7 @@ fn write_made(dir: &Path, spec: &str, rows: &[Made], runs: usize, status: Option
                     status: r.status,
                     message: (!ok).then(|| "diverged at t = 1 s: position error".to_owned()),
                     end_time: if ok { 8.0 } else { 1.0 },
+                    divergence: (!ok).then_some(Divergence { at: 1.0, phase: Phase::StartUp }),
                     metrics: if ok { r.value.map(metrics).or(Some(Metrics::default())) } else { None },
                     wall_time: 0.01,
                 },
@@ -337,7 +338,8 @@ fn check_passes_on_its_own_update_and_fails_on_a_worse_result() {
     let (b, f) = (base_dir.to_str().unwrap(), file.to_str().unwrap());
     let out = wmr(&["check", b, "--baseline", f, "--update"]);
     assert!(out.status.success(), "{}", stderr(&out));
-    assert!(stdout(&out).contains("4 groups by preset, trajectory, 100 metric values"), "{}", stdout(&out));
+    let values = format!("4 groups by preset, trajectory, {} metric values", 4 * wmr_model::METRICS.len());
+    assert!(stdout(&out).contains(&values), "{}", stdout(&out));
     let text = std::fs::read_to_string(&file).unwrap();
     assert!(text.contains("key = { preset = \"fosmc-sta\", trajectory = \"circle\" }\nmax_diverged = 1\n"), "{text}");
     assert!(text.contains("ise_x_post = { best = 0.5, direction = \"lower\" }"), "{text}");

@@ -120,3 +120,31 @@ fn presets_rank_as_the_golden_numbers_say() {
         assert_eq!(rank(trajectory, "chatter_right").last(), Some(&Preset::FOSMC_STA), "{trajectory:?}");
     }
 }
+
+/// `convergence_time` recomputed from the recorded trace of every step (a second
+/// method: the stored series instead of the streaming accumulator) for every paper case.
+#[test]
+fn convergence_time_agrees_with_the_trace_of_every_step() {
+    use wmr_scenario::simulation::{TRACE_COLUMNS, Trace, simulate_with_probe};
+    let col = |trace: &Trace, name: &str| trace.columns[TRACE_COLUMNS.iter().position(|c| *c == name).unwrap()].clone();
+    for trajectory in Trajectory::ALL {
+        for preset in Preset::PAPER {
+            let scenario = Scenario { preset, trajectory, ..Scenario::default() }.resolve().unwrap();
+            let mut trace = Trace::new(1);
+            let record = simulate_with_probe(&scenario, &mut Workspace::default(), &mut trace);
+            let (t, ex, ey) = (col(&trace, "t"), col(&trace, "e_x"), col(&trace, "e_y"));
+            let pre: Vec<usize> = (0..t.len()).filter(|&k| t[k] < scenario.fault.onset - 1e-9).collect();
+            let outside: Vec<usize> =
+                pre.iter().copied().filter(|&k| ex[k].hypot(ey[k]) >= scenario.solver.recovery_band).collect();
+            let expected = match outside.last() {
+                None => Some(0.0),
+                Some(&k) if k == *pre.last().unwrap() => None,
+                Some(&k) => Some(t[k] + scenario.solver.step),
+            };
+            let got = record.metrics.unwrap().convergence_time;
+            assert_eq!(got, expected, "{preset:?} on {trajectory:?}");
+            // Every paper case converges within the first two seconds.
+            assert!(got.is_some_and(|c| c > 0.5 && c < 2.0), "{preset:?} on {trajectory:?}: {got:?}");
+        }
+    }
+}

@@ -166,7 +166,7 @@ fn parquet_round_trip_matches_single_runs() {
     let schema = table.schema();
     let field_names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
     assert_eq!(&field_names[..6], ["index", "run_id", "block", "replicate", "preset", "trajectory"]);
-    assert_eq!(field_names.len(), 6 + columns.len() + METRICS.len() + 4 + 4);
+    assert_eq!(field_names.len(), 6 + columns.len() + METRICS.len() + 6 + 4);
     assert_eq!(&field_names[field_names.len() - 4..], ["design_role", "design_sample", "generation", "evaluation"]);
     assert!(matches!(schema.field_with_name("preset").unwrap().data_type(), arrow_schema::DataType::Dictionary(_, _)));
 
@@ -196,7 +196,45 @@ fn parquet_round_trip_matches_single_runs() {
     assert_eq!(status[25], "diverged");
     assert_eq!(status[0], "ok");
     assert!(col("ise_x").is_null(25));
+    // When and in which phase: the row that diverged says so, the others are null.
+    let record = simulate(&sweep.scenario(25).unwrap(), &mut Workspace::default());
+    let at = record.divergence.unwrap().at;
+    assert_eq!(col("diverged_at").value(25), at);
+    assert!(col("diverged_at").is_null(0));
+    let phase = table.column_by_name("divergence_phase").unwrap().as_dictionary::<arrow_array::types::Int32Type>();
+    let names = phase.values().as_string::<i32>();
+    let want = if at < sweep.scenario(25).unwrap().fault.onset { "start-up" } else { "post-fault" };
+    assert_eq!(names.value(phase.keys().value(25) as usize), want);
+    assert!(phase.is_null(0));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A divergence is dated and put in its phase: FOSMC+STA at a large α and ε leaves its
+/// bounds in the initial transient, and just inside the start-up boundary (α = 0.888,
+/// ε = 0.934, found by `sweeps/stability.toml`) it survives the start and is pushed over
+/// by the fault at 10 s.
+#[test]
+fn a_divergence_is_dated_and_put_in_its_phase() {
+    use wmr_scenario::simulation::Phase;
+    let run = |alpha: f64, epsilon: f64| {
+        let mut s =
+            wmr_scenario::scenario::Scenario { preset: wmr_controller::Preset::FOSMC_STA, ..Default::default() };
+        s.surface.alpha = alpha;
+        s.surface.epsilon = epsilon;
+        simulate(&s.resolve().unwrap(), &mut Workspace::default())
+    };
+    let early = run(0.98, 2.0);
+    assert_eq!(early.status, Status::Diverged);
+    let d = early.divergence.unwrap();
+    assert_eq!(d.phase, Phase::StartUp);
+    assert!(d.at > 0.0 && d.at < 1.0, "{d:?}");
+    assert!(early.message.unwrap().contains(&format!("t = {} s", d.at)));
+    let late = run(0.888125, 0.933594);
+    assert_eq!(late.status, Status::Diverged);
+    let d = late.divergence.unwrap();
+    assert_eq!(d.phase, Phase::PostFault);
+    assert!(d.at >= 10.0 && d.at < 10.1, "{d:?}");
+    assert_eq!(run(0.5, 0.5).divergence, None);
 }
 
 #[test]

@@ -136,6 +136,7 @@ metrics! {
     pos_err_max_post: maybe, "m", Lower, "max of sqrt(e_x² + e_y²) over [T_f, T]";
     pos_err_final: always, "m", Lower, "sqrt(e_x² + e_y²) at the last sample t = (N−1) h";
     recovery_time: maybe, "s", Lower, "time after T_f until the position error stays below the recovery band (null if never)";
+    convergence_time: maybe, "s", Lower, "time from t = 0 until the position error stays below the recovery band up to T_f (or T without a fault; null if never)";
     effort: always, "N²·m²·s", Lower, "∫ (τ1² + τ2²) dt of the applied torque";
     tau_peak: always, "N·m", Lower, "max |τ_i| of the applied torque over both wheels";
     chatter_right: always, "N·m/s", Lower, "Σ |τ1[n] − τ1[n−1]| / (N h)";
@@ -182,6 +183,9 @@ pub struct MetricsAccumulator {
     post_samples: usize,
     post_max: f64,
     last_outside_band: Option<f64>,
+    pre_samples: usize,
+    last_pre: f64,
+    last_outside_band_pre: Option<f64>,
     last_distance: f64,
     effort: f64,
     tau_peak: f64,
@@ -212,6 +216,9 @@ impl MetricsAccumulator {
             post_samples: 0,
             post_max: 0.0,
             last_outside_band: None,
+            pre_samples: 0,
+            last_pre: f64::NAN,
+            last_outside_band_pre: None,
             last_distance: f64::NAN,
             effort: 0.0,
             tau_peak: 0.0,
@@ -251,6 +258,12 @@ impl MetricsAccumulator {
             let d0 = s.fault[0] - s.command.fault_estimate[0];
             let d1 = s.fault[1] - s.command.fault_estimate[1];
             self.fault_sq += d0 * d0 + d1 * d1;
+        } else {
+            self.pre_samples += 1;
+            self.last_pre = t;
+            if distance >= self.band {
+                self.last_outside_band_pre = Some(t);
+            }
         }
         let [t1, t2] = s.applied;
         self.effort += t1 * t1 + t2 * t2;
@@ -278,6 +291,14 @@ impl MetricsAccumulator {
                 Some(t) => Some(t + h - self.post_start),
             }
         };
+        // Converged at the sample after the last one outside the band, if that sample is
+        // still before the fault (or the end); never, if the last pre-fault sample is out.
+        let convergence_time = match (self.pre_samples, self.last_outside_band_pre) {
+            (0, _) => None,
+            (_, None) => Some(0.0),
+            (_, Some(t)) if t >= self.last_pre => None,
+            (_, Some(t)) => Some(t + h),
+        };
         Metrics {
             ise_x: self.x.0[0] * h,
             iae_x: self.x.0[1] * h,
@@ -299,6 +320,7 @@ impl MetricsAccumulator {
             pos_err_max_post: opt(self.post_max),
             pos_err_final: self.last_distance,
             recovery_time,
+            convergence_time,
             effort: self.effort * h,
             tau_peak: self.tau_peak,
             chatter_right: self.chatter[0] / self.duration,
@@ -374,6 +396,8 @@ mod tests {
         assert_eq!(m.pos_err_final, 0.0);
         // Last sample outside the band at t = 5.99, so recovered at 6.0, 2 s after the onset.
         assert!((m.recovery_time.unwrap() - 2.0).abs() < 1e-9);
+        // Outside the band until the fault at 4 s: it never converged before the fault.
+        assert_eq!(m.convergence_time, None);
         assert!((m.ise_v - 4.0 * 10.0).abs() < 1e-9);
         assert!((m.effort - 2.0 * 10.0).abs() < 1e-9);
         assert_eq!(m.tau_peak, 1.0);
@@ -389,6 +413,23 @@ mod tests {
         let fault = FaultParams { onset: 4.0, ..FaultParams::default() };
         assert_eq!(accumulate(&fault, &solver, 20.0).recovery_time, None);
         assert_eq!(accumulate(&fault, &solver, 1.0).recovery_time, Some(0.0));
+    }
+
+    #[test]
+    fn convergence_is_the_first_entry_into_the_band_for_good_before_the_fault() {
+        let solver = SolverParams { step: 0.01, duration: 10.0, ..SolverParams::default() };
+        let fault = FaultParams { onset: 4.0, ..FaultParams::default() };
+        // Outside the band on [0, 1.5): the last sample outside is t = 1.49, so 1.5 s.
+        assert!((accumulate(&fault, &solver, 1.5).convergence_time.unwrap() - 1.5).abs() < 1e-9);
+        // Inside from the start.
+        assert_eq!(accumulate(&fault, &solver, 0.0).convergence_time, Some(0.0));
+        // Without a fault the window is the whole run: converged at 6 s, and never when
+        // still outside at the last sample.
+        let none = FaultParams { enabled: false, ..FaultParams::default() };
+        assert!((accumulate(&none, &solver, 6.0).convergence_time.unwrap() - 6.0).abs() < 1e-9);
+        assert_eq!(accumulate(&none, &solver, 20.0).convergence_time, None);
+        // A fault from t = 0 leaves no window.
+        assert_eq!(accumulate(&FaultParams { onset: 0.0, ..fault }, &solver, 1.0).convergence_time, None);
     }
 
     #[test]

@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 use super::colormap::{hex, viridis};
 use super::{escape, parameter_unit};
 use wmr_runner::search::explore::read::{Explored, read};
-use wmr_runner::search::explore::{BoundaryMap, MAX_AXES};
+use wmr_runner::search::explore::{Boundary, BoundaryMap, MAX_AXES};
 use wmr_store::table::{ResultsTable, format_number};
 
 /// Element id and heading of the section.
@@ -251,6 +251,45 @@ fn strip(explored: &Explored) -> String {
     s
 }
 
+/// When the table's runs diverged: how many before the fault (start-up) and how many
+/// after it, with the latest start-up divergence, so a status boundary is read as what
+/// it is (`status_boundary`: a sentence on what that means for a status boundary).
+/// `None` without diverged runs.
+pub fn divergence_phases(table: &ResultsTable, status_boundary: bool) -> Option<String> {
+    let at = table.float("diverged_at")?;
+    let (mut start_up, mut post_fault, mut latest, mut first_post) = (0usize, 0usize, 0f64, f64::INFINITY);
+    for (i, t) in at.iter().enumerate() {
+        let Some(t) = *t else { continue };
+        match table.text_at("divergence_phase", i) {
+            "start-up" => {
+                start_up += 1;
+                latest = latest.max(t);
+            }
+            "post-fault" => {
+                post_fault += 1;
+                first_post = first_post.min(t);
+            }
+            _ => {}
+        }
+    }
+    let total = start_up + post_fault;
+    if total == 0 {
+        return None;
+    }
+    let mut line = format!(
+        "Of the {total} diverged runs, {start_up} diverged before the fault (start-up, the last at t = {} s) and {post_fault} after its onset",
+        format_number(latest)
+    );
+    if post_fault > 0 {
+        line.push_str(&format!(" (the first at t = {} s)", format_number(first_post)));
+    }
+    line.push('.');
+    if status_boundary && start_up * 2 > total {
+        line.push_str(" The status boundary is mostly one of start-up stability: it moves with the initial error and the integration step, and says little about the fault; an explore boundary of divergence = \"post-fault\" searches the fault's own.");
+    }
+    Some(line)
+}
+
 /// The section, or `None` for a table not written by `wmr explore`.
 pub fn section(table: &ResultsTable) -> Option<String> {
     table.manifest.explore()?;
@@ -292,6 +331,9 @@ pub fn section(table: &ResultsTable) -> Option<String> {
             _ => " The search was interrupted; resume it for the whole boundary.".into(),
         }
     );
+    if let Some(line) = divergence_phases(table, search.boundary == Boundary::Status) {
+        let _ = writeln!(s, "<p>{}</p>", escape(&line));
+    }
     let _ = writeln!(
         s,
         "<p class=\"legend\"><span class=\"key\"><span class=\"swatch\" style=\"background:{INSIDE};height:12px\"></span>{}</span><span class=\"key\"><span class=\"swatch\" style=\"background:{OUTSIDE};height:12px\"></span>{}</span><span class=\"key\"><span class=\"swatch\" style=\"background:#222;height:2px\"></span>boundary</span><span class=\"key\">points: generation 0 <span class=\"swatch\" style=\"height:10px;background:linear-gradient(90deg,{},{},{})\"></span> {}</span></p>",

@@ -123,6 +123,11 @@ pub(crate) fn overview(ctx: &Ctx<'_>) -> String {
         ctx.presets.iter().map(|p| escape(&preset_label(p))).collect::<Vec<_>>().join(", "),
         ctx.trajectories.iter().map(|p| escape(p)).collect::<Vec<_>>().join(", ")
     );
+    if t.manifest.explore().is_none()
+        && let Some(line) = super::boundary::divergence_phases(t, false)
+    {
+        let _ = writeln!(s, "<p>{}</p>", escape(&line));
+    }
     if let Some((rows, runs)) = t.interrupted() {
         let _ = writeln!(
             s,

@@ -77,6 +77,8 @@ pub struct RunRecord {
     pub message: Option<String>,
     /// Simulated time reached, s (the duration for completed runs).
     pub end_time: f64,
+    /// When and in which phase a diverged run left its bounds; `None` otherwise.
+    pub divergence: Option<Divergence>,
     /// The metrics; `None` unless the run completed.
     pub metrics: Option<Metrics>,
     /// Wall-clock time of the run, s.
@@ -86,7 +88,47 @@ pub struct RunRecord {
 impl RunRecord {
     /// A record for a run that could not start.
     pub fn failed(message: String) -> Self {
-        Self { status: Status::Failed, message: Some(message), end_time: 0.0, metrics: None, wall_time: 0.0 }
+        Self {
+            status: Status::Failed,
+            message: Some(message),
+            end_time: 0.0,
+            divergence: None,
+            metrics: None,
+            wall_time: 0.0,
+        }
+    }
+}
+
+/// When a run diverged: the time of the step that left the bounds, and whether that was
+/// before the fault (start-up: the initial transient, or the whole run without a fault)
+/// or after its onset.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Divergence {
+    /// Simulated time of the step that left the bounds, s.
+    pub at: f64,
+    /// Before or after the fault's onset.
+    pub phase: Phase,
+}
+
+/// The phase of a run in which it diverged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// Before the fault's onset, or in a run without a fault.
+    StartUp,
+    /// At or after the fault's onset.
+    PostFault,
+}
+
+impl Phase {
+    /// Every phase, in time order.
+    pub const ALL: [Phase; 2] = [Phase::StartUp, Phase::PostFault];
+
+    /// `start-up` or `post-fault`, as in the `divergence_phase` column.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Phase::StartUp => "start-up",
+            Phase::PostFault => "post-fault",
+        }
     }
 }
 
@@ -140,13 +182,22 @@ pub fn simulate_within<P: Probe>(
             workspace.buffers = buffers;
             let end_time = outcome.steps as f64 * experiment.solver.step;
             match outcome.termination {
-                Termination::Completed => {
-                    RunRecord { status: Status::Ok, message: None, end_time, metrics: Some(metrics), wall_time }
-                }
+                Termination::Completed => RunRecord {
+                    status: Status::Ok,
+                    message: None,
+                    end_time,
+                    divergence: None,
+                    metrics: Some(metrics),
+                    wall_time,
+                },
                 Termination::Diverged { time, reason } => RunRecord {
                     status: Status::Diverged,
                     message: Some(format!("diverged at t = {time} s: {reason}")),
                     end_time,
+                    divergence: Some(Divergence {
+                        at: time,
+                        phase: if experiment.fault.is_active(time) { Phase::PostFault } else { Phase::StartUp },
+                    }),
                     metrics: None,
                     wall_time,
                 },
@@ -158,6 +209,7 @@ pub fn simulate_within<P: Probe>(
                         limits.timeout.map_or(0.0, |t| t.as_secs_f64())
                     )),
                     end_time,
+                    divergence: None,
                     metrics: None,
                     wall_time,
                 },

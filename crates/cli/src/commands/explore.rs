@@ -147,7 +147,7 @@ fn in_folder(
         .into_iter()
         .map(|(i, k)| {
             let status = Status::from_name(&k.status).unwrap_or(Status::Failed);
-            (i, (k.run_id, Outcome { status, value: k.values.first().copied().flatten() }))
+            (i, (k.run_id, Outcome { status, phase: k.phase, value: k.values.first().copied().flatten() }))
         })
         .collect();
     let already = known.len();

@@ -76,6 +76,8 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         obj.insert("status".into(), json!(record.status.as_str()));
         obj.insert("message".into(), json!(record.message));
         obj.insert("end_time".into(), number(Some(record.end_time)));
+        obj.insert("diverged_at".into(), number(record.divergence.map(|d| d.at)));
+        obj.insert("divergence_phase".into(), json!(record.divergence.map(|d| d.phase.as_str())));
         obj.insert("wall_time".into(), number(Some(record.wall_time)));
         for (i, m) in METRICS.iter().enumerate() {
             obj.insert(m.name.into(), number(values.and_then(|v| v[i])));
@@ -97,6 +99,9 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         )?;
         if let Some(msg) = &record.message {
             writeln!(out, "  {msg}")?;
+        }
+        if let Some(d) = record.divergence {
+            writeln!(out, "  phase: {} (fault onset {} s)", d.phase.as_str(), scenario.fault.onset)?;
         }
         if let Some(v) = values {
             writeln!(out, "\n{:<18} {:>14}  unit", "metric", "value")?;

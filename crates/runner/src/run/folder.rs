@@ -40,6 +40,7 @@ use arrow_array::types::{Float64Type, UInt64Type};
 use arrow_array::{Array, RecordBatch};
 use arrow_schema::SchemaRef;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use wmr_scenario::simulation::Phase;
 use wmr_store::atomic::AtomicError;
 use wmr_store::format::{MANIFEST_KEY, STATUS_KEY, TABLE_FILE};
 use wmr_store::journal::{Journal, JournalError, JournalIdentity, OpenMode, Recovery, WriterOptions};
@@ -512,6 +513,8 @@ pub struct KnownRun {
     pub run_id: String,
     /// Its status name.
     pub status: String,
+    /// The phase it diverged in, if it did.
+    pub phase: Option<Phase>,
     /// The values of the metrics asked for, in order, each when finite and the run is
     /// `ok`.
     pub values: Vec<Option<f64>>,
@@ -632,6 +635,7 @@ impl Folder {
             };
             let index = index.as_primitive::<UInt64Type>();
             let (Some(ids), Some(statuses)) = (text_values(ids), text_values(statuses)) else { return Ok(()) };
+            let phases = batch.column_by_name("divergence_phase").and_then(text_values).unwrap_or_default();
             let columns: Vec<Option<&arrow_array::Float64Array>> = metrics
                 .iter()
                 .map(|m| batch.column_by_name(m).and_then(|c| c.as_primitive_opt::<Float64Type>()))
@@ -647,7 +651,12 @@ impl Folder {
                         c.filter(|v| v.is_valid(i) && status == "ok").map(|v| v.value(i)).filter(|v| v.is_finite())
                     })
                     .collect();
-                known.insert(index.value(i), KnownRun { run_id: ids[i].clone().unwrap_or_default(), status, values });
+                let phase =
+                    phases.get(i).and_then(|p| Phase::ALL.into_iter().find(|q| p.as_deref() == Some(q.as_str())));
+                known.insert(
+                    index.value(i),
+                    KnownRun { run_id: ids[i].clone().unwrap_or_default(), status, phase, values },
+                );
             }
             Ok(())
         })?;

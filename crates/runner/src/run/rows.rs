@@ -204,6 +204,8 @@ pub fn results_schema(columns: &[ParamColumn], metadata: HashMap<String, String>
     fields.push(Field::new("status", dictionary(), false));
     fields.push(Field::new("message", DataType::Utf8, true));
     fields.push(Field::new("end_time", DataType::Float64, false));
+    fields.push(Field::new("diverged_at", DataType::Float64, true));
+    fields.push(Field::new("divergence_phase", dictionary(), true));
     fields.push(Field::new("wall_time", DataType::Float64, false));
     fields.push(Field::new("design_role", dictionary(), true));
     fields.push(Field::new("design_sample", DataType::UInt32, true));
@@ -288,6 +290,10 @@ pub fn rows_to_batch(
     arrays.push(dict(&|r| r.record.status.as_str()));
     arrays.push(Arc::new(rows.iter().map(|r| r.record.message.as_deref()).collect::<StringArray>()));
     arrays.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.record.end_time))));
+    arrays.push(Arc::new(rows.iter().map(|r| r.record.divergence.map(|d| d.at)).collect::<Float64Array>()));
+    arrays.push(Arc::new(
+        rows.iter().map(|r| r.record.divergence.map(|d| d.phase.as_str())).collect::<DictionaryArray<Int32Type>>(),
+    ));
     arrays.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.record.wall_time))));
     arrays.push(Arc::new(rows.iter().map(|r| r.design_role.as_deref()).collect::<DictionaryArray<Int32Type>>()));
     arrays.push(Arc::new(rows.iter().map(|r| r.design_sample).collect::<UInt32Array>()));

@@ -136,6 +136,7 @@ impl<'a> Evaluator<'a> {
                     KnownRun {
                         run_id: asked[k].scenario.as_ref().map(Scenario::run_id).unwrap_or_default(),
                         status: record.status.name().into_owned(),
+                        phase: record.divergence.map(|d| d.phase),
                         values: outcomes[k].as_ref().map(|o| o.values.clone()).unwrap_or_default(),
                     },
                 );

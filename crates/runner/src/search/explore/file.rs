@@ -27,6 +27,7 @@ use wmr_controller::Preset;
 use super::{Axis, Boundary, Lattice, Search};
 use wmr_scenario::params::{Kind, ParamRef, ParamValue};
 use wmr_scenario::scenario::Scenario;
+use wmr_scenario::simulation::Phase;
 
 /// Nodes per axis of the initial grid when the file does not say.
 pub const DEFAULT_INITIAL: usize = 9;
@@ -98,11 +99,19 @@ fn pair(v: &toml::Value) -> Option<(f64, f64)> {
 }
 
 fn boundary(v: &toml::Value) -> Result<Boundary, String> {
-    const EXPECTED: &str = "expected \"status\", { metric = M, below = X }, { metric = M, above = X } or { metric = M, preset = P, over = Q }";
+    const EXPECTED: &str = "expected \"status\", { divergence = \"start-up\" | \"post-fault\" }, { metric = M, below = X }, { metric = M, above = X } or { metric = M, preset = P, over = Q }";
     if v.as_str() == Some("status") {
         return Ok(Boundary::Status);
     }
     let table = v.as_table().ok_or_else(|| format!("boundary: {EXPECTED}, got {v}"))?;
+    if let Some(phase) = table.get("divergence") {
+        let phase = Phase::ALL
+            .into_iter()
+            .find(|p| phase.as_str() == Some(p.as_str()))
+            .filter(|_| table.len() == 1)
+            .ok_or_else(|| format!("boundary: {EXPECTED}, got {v}"))?;
+        return Ok(Boundary::Divergence { phase });
+    }
     let metric = table
         .get("metric")
         .and_then(toml::Value::as_str)

@@ -63,7 +63,7 @@ use crate::run::execute::Runs;
 use crate::run::rows::{ParamColumn, ResultRow};
 use wmr_scenario::params::{ParamRef, ParamValue};
 use wmr_scenario::scenario::{Scenario, ScenarioError};
-use wmr_scenario::simulation::{Limits, RunRecord, Status, Workspace, simulate_within};
+use wmr_scenario::simulation::{Limits, Phase, RunRecord, Status, Workspace, simulate_within};
 use wmr_scenario::sweep::design::{as_written, linspace, logspace};
 
 /// The most axes a search may have.
@@ -89,6 +89,14 @@ pub struct Axis {
 pub enum Boundary {
     /// Inside: the run is `ok`; outside: it diverged, failed or timed out.
     Status,
+    /// Inside: the run did not diverge in `phase`; outside: it did. With
+    /// [`Phase::StartUp`] this is the boundary of start-up stability (a run that diverges
+    /// after the fault is inside); with [`Phase::PostFault`], of the divergences the fault
+    /// causes (a run that diverged at start-up never met the fault and is inside).
+    Divergence {
+        /// The phase.
+        phase: Phase,
+    },
     /// Inside: the run is `ok` and its `metric` is below (or above) `bound`.
     Threshold {
         /// The metric.
@@ -115,6 +123,8 @@ pub enum Boundary {
 pub struct Outcome {
     /// The run's status.
     pub status: Status,
+    /// The phase it diverged in, if it did.
+    pub phase: Option<Phase>,
     /// The boundary's metric, when the run has one.
     pub value: Option<f64>,
 }
@@ -126,7 +136,11 @@ impl Outcome {
             let k = METRICS.iter().position(|m| m.name == metric)?;
             record.metrics.as_ref().and_then(|m| m.values()[k]).filter(|v| v.is_finite())
         });
-        Self { status: record.status, value: if record.status == Status::Ok { value } else { None } }
+        Self {
+            status: record.status,
+            phase: record.divergence.map(|d| d.phase),
+            value: if record.status == Status::Ok { value } else { None },
+        }
     }
 }
 
@@ -147,7 +161,7 @@ impl Boundary {
     /// The metric the label reads, if any.
     pub fn metric(&self) -> Option<&str> {
         match self {
-            Boundary::Status => None,
+            Boundary::Status | Boundary::Divergence { .. } => None,
             Boundary::Threshold { metric, .. } | Boundary::Advantage { metric, .. } => Some(metric),
         }
     }
@@ -156,6 +170,7 @@ impl Boundary {
     pub fn label(&self, outcomes: &[Outcome]) -> bool {
         match self {
             Boundary::Status => outcomes[0].status == Status::Ok,
+            Boundary::Divergence { phase } => outcomes[0].phase != Some(*phase),
             Boundary::Threshold { bound, below, .. } => {
                 outcomes[0].value.is_some_and(|v| if *below { v < *bound } else { v > *bound })
             }
@@ -174,6 +189,9 @@ impl Boundary {
     pub fn sides(&self) -> (String, String) {
         match self {
             Boundary::Status => ("ok".into(), "diverged".into()),
+            Boundary::Divergence { phase } => {
+                (format!("no {} divergence", phase.as_str()), format!("diverged ({})", phase.as_str()))
+            }
             Boundary::Threshold { metric, bound, below: true } => {
                 (format!("{metric} < {bound}"), format!("{metric} ≥ {bound}"))
             }
@@ -190,6 +208,7 @@ impl Boundary {
     pub fn describe(&self) -> String {
         match self {
             Boundary::Status => "status: ok ↔ diverged (or failed, timeout)".into(),
+            Boundary::Divergence { phase } => format!("divergence in the {} phase", phase.as_str()),
             Boundary::Threshold { metric, bound, below } => {
                 format!("threshold: {metric} {} {bound}", if *below { "<" } else { ">" })
             }
@@ -1055,8 +1074,13 @@ mod tests {
 
     #[test]
     fn labels_follow_the_boundary() {
-        let ok = Outcome { status: Status::Ok, value: Some(0.02) };
-        let bad = Outcome { status: Status::Diverged, value: None };
+        let ok = Outcome { status: Status::Ok, phase: None, value: Some(0.02) };
+        let bad = Outcome { status: Status::Diverged, phase: Some(Phase::StartUp), value: None };
+        let late = Outcome { status: Status::Diverged, phase: Some(Phase::PostFault), value: None };
+        let start_up = Boundary::Divergence { phase: Phase::StartUp };
+        assert!(start_up.label(&[ok]) && !start_up.label(&[bad]) && start_up.label(&[late]));
+        let post_fault = Boundary::Divergence { phase: Phase::PostFault };
+        assert!(post_fault.label(&[ok]) && post_fault.label(&[bad]) && !post_fault.label(&[late]));
         assert!(Boundary::Status.label(&[ok]) && !Boundary::Status.label(&[bad]));
         let t = Boundary::Threshold { metric: "pos_err_max_post".into(), bound: 0.05, below: true };
         assert!(t.label(&[ok]) && !t.label(&[bad]));

@@ -9,7 +9,7 @@ use wmr_model::Named;
 use super::file::{ExploreSpec, Overrides};
 use super::{Boundary, BoundaryMap, Outcome};
 use wmr_scenario::scenario::parse_overrides;
-use wmr_scenario::simulation::Status;
+use wmr_scenario::simulation::{Phase, Status};
 use wmr_store::table::ResultsTable;
 
 /// What an explore table holds.
@@ -76,7 +76,8 @@ pub fn read(table: &ResultsTable) -> Result<Explored, String> {
             }
             _ => 0,
         };
-        outcomes.entry(id).or_insert_with(|| vec![None; presets.len()])[slot] = Some(Outcome { status, value });
+        let phase = Phase::ALL.into_iter().find(|p| p.as_str() == table.text_at("divergence_phase", i));
+        outcomes.entry(id).or_insert_with(|| vec![None; presets.len()])[slot] = Some(Outcome { status, phase, value });
         if let Some(g) = generations_column.and_then(|g| g[i]) {
             generation.insert(id, g as u32);
         }
