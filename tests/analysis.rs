@@ -529,6 +529,51 @@ fn smoke_results(name: &str) -> PathBuf {
     dir
 }
 
+/// Checks the report's table of runs against `table`: each row is the run of its
+/// controller and reference whose ranks on the six errors sum to the least (recomputed
+/// here by counting, pair by pair), and every value it shows is that run's own.
+fn chosen_runs_are_real_runs(table: &ResultsTable, section: &str) {
+    const ERRORS: [&str; 6] = ["ise_x", "iae_x", "itae_x", "ise_y", "iae_y", "itae_y"];
+    const SHOWN: [&str; 11] = [
+        "ise_x",
+        "iae_x",
+        "itae_x",
+        "ise_y",
+        "iae_y",
+        "itae_y",
+        "convergence_time",
+        "effort",
+        "tau_peak",
+        "chatter_right",
+        "chatter_left",
+    ];
+    let chosen_part = &section[..section.find("<details>").unwrap()];
+    let mut rows_seen = 0;
+    for row in chosen_part.split("<tr>").filter(|r| r.contains("class=\"run\">#")) {
+        let index: usize = row.split("class=\"run\">#").nth(1).unwrap().split('<').next().unwrap().parse().unwrap();
+        let i = (0..table.len()).find(|&i| table.index(i) == index as u64).unwrap();
+        let (preset, trajectory) = (table.text_at("preset", i), table.text_at("trajectory", i));
+        let group: Vec<usize> = (0..table.len())
+            .filter(|&j| table.status(j) == "ok" && table.text_at("preset", j) == preset)
+            .filter(|&j| table.text_at("trajectory", j) == trajectory)
+            .collect();
+        let value = |m: &str, j: usize| table.float(m).unwrap()[j].unwrap();
+        let rank_sum = |j: usize| -> usize {
+            ERRORS.iter().map(|m| 1 + group.iter().filter(|&&k| value(m, k) < value(m, j)).count()).sum()
+        };
+        let best = group.iter().copied().min_by_key(|&j| (rank_sum(j), j)).unwrap();
+        assert_eq!(i, best, "{preset} on {trajectory}: the run with the least sum of ranks");
+        let titles: Vec<f64> =
+            row.split("title=\"").skip(1).map(|t| t.split('"').next().unwrap().parse().unwrap()).collect();
+        assert_eq!(titles.len(), SHOWN.len(), "{row}");
+        for (m, shown) in SHOWN.iter().zip(titles) {
+            assert_eq!(shown, value(m, i), "{preset} on {trajectory}: {m} of run #{index}");
+        }
+        rows_seen += 1;
+    }
+    assert_eq!(rows_seen, 4 * 3, "every controller on every reference");
+}
+
 #[test]
 fn report_of_the_smoke_sweep_has_every_section() {
     let dir = smoke_results("report");
@@ -549,8 +594,11 @@ fn report_of_the_smoke_sweep_has_every_section() {
         assert!(html.contains(&format!("</span>{label}</td>")), "{label}");
     }
     let paper = &html[html.find("id=\"paper-table\"").unwrap()..html.find("id=\"paper-table-post\"").unwrap()];
-    assert_eq!(paper.matches("<h3>").count(), 3, "one table per reference");
-    assert_eq!(paper.matches("class=\"best\"").count(), 3 * 6, "one best per column");
+    assert_eq!(paper.matches("<table class=\"results chosen\">").count(), 3, "one table of runs per reference");
+    chosen_runs_are_real_runs(&ResultsTable::open(&dir).unwrap(), paper);
+    let optima = &paper[paper.find("<details><summary>Each column's own best").expect("the optima table")..];
+    assert_eq!(optima.matches("<table class=\"results optima\">").count(), 3);
+    assert!(paper.matches("<svg").count() >= 6, "error against chattering and peak torque per reference");
     // Parameter plots with units on the axes, heatmaps, re-simulated runs.
     let params = &html[html.find("id=\"parameters\"").unwrap()..html.find("id=\"heatmaps\"").unwrap()];
     assert!(params.contains("surface_lambda_v (1/s^(1−α))"), "axis label with unit");

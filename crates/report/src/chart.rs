@@ -61,6 +61,8 @@ pub struct Chart {
     pub markers: Vec<(f64, String)>,
     /// Logarithmic y axis (when every value is positive).
     pub log_y: bool,
+    /// Logarithmic x axis (when every value is positive).
+    pub log_x: bool,
     /// The same scale on both axes (an x–y path).
     pub equal_axes: bool,
     /// Size in px.
@@ -76,7 +78,7 @@ fn bounds(chart: &Chart) -> Option<((f64, f64), (f64, f64))> {
     let mut ys = Vec::new();
     for l in &chart.lines {
         for &(x, y) in &l.points {
-            if x.is_finite() && y.is_finite() && (!chart.log_y || y > 0.0) {
+            if x.is_finite() && y.is_finite() && (!chart.log_y || y > 0.0) && (!chart.log_x || x > 0.0) {
                 xs.push(x);
                 ys.push(y);
             }
@@ -142,7 +144,8 @@ fn draw(root: &DrawingArea<SVGBackend<'_>, Shift>, chart: &Chart) -> Result<(), 
         return Ok(());
     };
     let log_y = chart.log_y && yr.0 > 0.0;
-    xr = pad(xr, false);
+    let log_x = chart.log_x && xr.0 > 0.0;
+    xr = pad(xr, log_x);
     yr = pad(yr, log_y);
     if chart.equal_axes {
         // Plot area is about (w − 70) × (h − 70) px; widen the narrower range.
@@ -157,14 +160,14 @@ fn draw(root: &DrawingArea<SVGBackend<'_>, Shift>, chart: &Chart) -> Result<(), 
         }
     }
     macro_rules! body {
-        ($y:expr) => {{
+        ($x:expr, $y:expr) => {{
             let mut c = ChartBuilder::on(root)
                 .caption(&chart.title, ("sans-serif", 14))
                 .margin(6)
                 .margin_right(14)
                 .x_label_area_size(34)
                 .y_label_area_size(62)
-                .build_cartesian_2d(xr.0..xr.1, $y)
+                .build_cartesian_2d($x, $y)
                 .map_err(|e| e.to_string())?;
             c.configure_mesh()
                 .x_desc(chart.x_label.as_str())
@@ -210,7 +213,7 @@ fn draw(root: &DrawingArea<SVGBackend<'_>, Shift>, chart: &Chart) -> Result<(), 
                     .points
                     .iter()
                     .copied()
-                    .filter(|(x, y)| x.is_finite() && y.is_finite() && (!log_y || *y > 0.0))
+                    .filter(|(x, y)| x.is_finite() && y.is_finite() && (!log_y || *y > 0.0) && (!log_x || *x > 0.0))
                     .collect();
                 let pts = path_in_pixels(envelope(pts, xr, chart.size.0 as usize), xr, yr, chart.size, log_y);
                 let style = rgb(l.colour).stroke_width(l.width);
@@ -228,10 +231,11 @@ fn draw(root: &DrawingArea<SVGBackend<'_>, Shift>, chart: &Chart) -> Result<(), 
             }
         }};
     }
-    if log_y {
-        body!((yr.0..yr.1).log_scale());
-    } else {
-        body!(yr.0..yr.1);
+    match (log_x, log_y) {
+        (false, false) => body!(xr.0..xr.1, yr.0..yr.1),
+        (false, true) => body!(xr.0..xr.1, (yr.0..yr.1).log_scale()),
+        (true, false) => body!((xr.0..xr.1).log_scale(), yr.0..yr.1),
+        (true, true) => body!((xr.0..xr.1).log_scale(), (yr.0..yr.1).log_scale()),
     }
     Ok(())
 }

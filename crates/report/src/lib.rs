@@ -15,9 +15,12 @@
 //! - `fronts` (only for a table written by `wmr tune`, [`fronts::SECTION`]): each
 //!   controller's Pareto front in the tuning's two metrics, the region it dominates, the
 //!   hypervolumes and a generated reading of who is best where;
-//! - `paper-table`, `paper-table-post`: ISE, IAE and ITAE of x and y per controller and
-//!   reference (the best run of each group; the best of each column marked), over the
-//!   whole run and over the post-fault window;
+//! - `paper-table`, `paper-table-post`: per controller and reference one real run (the
+//!   least sum of ranks on ISE, IAE and ITAE of x and y) with its parameters, errors,
+//!   convergence or recovery time, effort, peak torque and chattering; the columns'
+//!   separate optima as a labelled second table; the error against chattering and peak
+//!   torque with each controller's non-dominated runs — over the whole run and over the
+//!   post-fault window;
 //! - `parameters`: each chosen metric against each swept numeric parameter, per
 //!   controller: the median over the other axes with its inter-quartile band;
 //! - `heatmaps`: the first chosen metric over each pair of swept numeric parameters,
@@ -429,6 +432,8 @@ table.results td.best::after { content: ' \u{25BC}'; font-size: 9px; color: #2a7
 table.results td.winner { font-weight: 700; }
 table.results td.at-bound { background: #fdf1e0; }
 table.worst td { white-space: nowrap; }
+div.wide { overflow-x: auto; }
+table.chosen td.params { white-space: nowrap; text-align: left; font-size: 12px; }
 .bound { font-size: 10px; color: #8a4b00; background: #fbe1bd; border-radius: 3px; padding: 0 4px; margin-left: 2px; white-space: nowrap; }
 .charts { display: flex; flex-wrap: wrap; gap: 10px; }
 .charts figure { margin: 0; border: 1px solid #eee; }

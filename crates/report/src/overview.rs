@@ -33,10 +33,19 @@ pub(crate) struct Verdict {
     margins: Vec<(String, f64)>,
 }
 
-/// Per trajectory: the columns each preset wins, the number of columns, and how far
-/// below the runner-up the winner of each column is (fraction of the runner-up).
+/// Per trajectory: the columns each preset's chosen run (the paper table's, see
+/// [`chosen_runs`]) wins, the number of columns, and how far below the runner-up the
+/// winner of each column is (fraction of the runner-up).
 pub(crate) fn verdicts(ctx: &Ctx<'_>, metrics: &[&str]) -> Vec<Verdict> {
-    let bests: Vec<HashMap<(String, String), f64>> = metrics.iter().map(|m| best_by_group(ctx, m)).collect();
+    // The values of the runs the paper table shows, one real run per group.
+    let chosen = chosen_runs(ctx, metrics);
+    let bests: Vec<HashMap<(String, String), f64>> = metrics
+        .iter()
+        .map(|m| {
+            let column = ctx.table.float(m);
+            chosen.iter().filter_map(|(k, &i)| Some((k.clone(), column?[i]?))).collect()
+        })
+        .collect();
     let mut out = Vec::new();
     for t in &ctx.trajectories {
         let mut wins: HashMap<String, usize> = HashMap::new();
@@ -137,7 +146,10 @@ pub(crate) fn overview(ctx: &Ctx<'_>) -> String {
     // The best runs of a search for the worst case are the mildest faults it tried: no verdict.
     let verdict = if searched { String::new() } else { verdict_text(ctx, &PAPER_METRICS) };
     if !verdict.is_empty() {
-        let _ = writeln!(s, "<p class=\"lead\">Best run of each controller, ISE/IAE/ITAE of x and y: {verdict}.</p>");
+        let _ = writeln!(
+            s,
+            "<p class=\"lead\">One run of each controller (the best on the sum of its ranks), ISE/IAE/ITAE of x and y: {verdict}.</p>"
+        );
     }
     if ctx.presets.len() == 1 && !searched {
         let _ = writeln!(
