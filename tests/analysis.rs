@@ -858,3 +858,54 @@ fn answers_that_cannot_fail_or_mislead_are_refused() {
     assert!(stdout(&o).contains("4 failed or timed out"), "{}", stdout(&o));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn step_check_reruns_at_half_the_step_with_the_control_period_fixed() {
+    let dir = smoke_results("step-check");
+    let d = dir.to_str().unwrap();
+    let table = ResultsTable::open(&dir).unwrap();
+    let ok = (0..table.len()).filter(|&i| table.status(i) == "ok").count();
+    let diverged = (0..table.len()).filter(|&i| table.status(i) == "diverged").count();
+    let out = wmr(&["step-check", d, "--step-sample", "5", "--threads", "2"]);
+    let text = stdout(&out);
+    assert!(text.contains(&format!("{diverged} diverged and 5 completed runs again at h/2 = 5e-4 s")), "{text}");
+    let csv = std::fs::read_to_string(dir.join("step-check.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 1 + diverged + 5.min(ok));
+    let sensitive = lines[1..].iter().filter(|l| l.ends_with(",true")).count();
+    assert_eq!(out.status.code(), Some(if sensitive > 0 { 1 } else { 0 }), "exit 1 exactly when a run is sensitive");
+    // Each reported change is what `wmr run` gives for the row at h/2 with h_c = h.
+    for line in &lines[1..] {
+        let f: Vec<&str> = line.split(',').collect();
+        if f[3] != "ok" || f[7].is_empty() {
+            continue;
+        }
+        let row = replay_row(&table, f[0].parse().unwrap());
+        let run = wmr(&[
+            "run",
+            "--from",
+            d,
+            "--index",
+            f[0],
+            "--set",
+            "solver.step=0.0005",
+            "--set",
+            "control.period=0.001",
+            "--json",
+        ]);
+        let json: Value = serde_json::from_str(&stdout(&run)).unwrap();
+        let (a, b) = (table.float(f[7]).unwrap()[row].unwrap(), json[f[7]].as_f64().unwrap());
+        let change = (a - b).abs() / a.abs().max(b.abs());
+        let reported: f64 = f[8].parse().unwrap();
+        assert!((change - reported).abs() <= 1e-12 * reported.max(1e-300) + 1e-15, "{line}: {change}");
+        assert_eq!(f[9] == "true", reported > 1e-3 || f[3] != f[4], "{line}");
+    }
+    // Bad input is refused before anything is written.
+    let bad = wmr(&["step-check", d, "--step-rtol", "0"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(stderr(&bad).contains("--step-rtol 0: expected a finite number > 0"), "{}", stderr(&bad));
+}
+
+fn replay_row(table: &ResultsTable, index: u64) -> usize {
+    (0..table.len()).find(|&i| table.index(i) == index).unwrap()
+}

@@ -68,6 +68,39 @@ pub enum Command {
     /// Print the Pareto fronts of a tuning table per controller, with their
     /// hypervolumes against a common reference point and who is best where.
     Pareto(ParetoArgs),
+    /// Re-run a table's diverged runs and a sample of the others at half the integration
+    /// step, the control period held fixed, and mark those whose status or metrics
+    /// change as integration-sensitive (numerical artefacts); exit 1 if any is.
+    StepCheck(StepCheckArgs),
+}
+
+/// How the integration-step check samples and compares (`wmr step-check`, `wmr sweep
+/// --check-step`).
+#[derive(Debug, Clone, Args)]
+pub struct StepCheckFlags {
+    /// Completed runs re-run besides every diverged one, evenly spaced through the table.
+    #[arg(long = "step-sample", value_name = "N", default_value_t = 32)]
+    pub sample: usize,
+    /// Relative change of a metric beyond which a run is integration-sensitive (time
+    /// metrics: plus one integration step, their resolution).
+    #[arg(long = "step-rtol", value_name = "X", default_value_t = 1e-3)]
+    pub rtol: f64,
+}
+
+/// Arguments of `wmr step-check`.
+#[derive(Debug, Args)]
+pub struct StepCheckArgs {
+    /// A results folder (results/NAME) or its runs.parquet.
+    pub results: PathBuf,
+    /// Sampling and tolerance.
+    #[command(flatten)]
+    pub check: StepCheckFlags,
+    /// Worker threads [default: one per core].
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// The CSV to write, one line per re-run row [default: step-check.csv beside the table].
+    #[arg(long, value_name = "FILE.csv")]
+    pub out: Option<PathBuf>,
 }
 
 /// Arguments of `wmr run`.
@@ -196,6 +229,13 @@ pub struct SweepArgs {
     /// Refuse sweeps with more runs than this.
     #[arg(long, value_name = "N", default_value_t = wmr_scenario::sweep::DEFAULT_MAX_RUNS)]
     pub max_runs: usize,
+    /// When the sweep is complete, run `wmr step-check` on its table: its diverged runs and
+    /// a sample of the others again at half the integration step (step-check.csv).
+    #[arg(long)]
+    pub check_step: bool,
+    /// Sampling and tolerance of --check-step.
+    #[command(flatten)]
+    pub step: StepCheckFlags,
 }
 
 /// A positive number of hours (infinity allowed: no limit).

@@ -44,6 +44,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Boundary(args) => answers::boundary(args),
         Command::Tune(args) => tune::tune(args),
         Command::Pareto(args) => tune::pareto(args),
+        Command::StepCheck(args) => tables::step_check(args),
     }
 }
 

@@ -187,6 +187,18 @@ pub fn sweep(args: SweepArgs) -> Result<ExitCode> {
             summary.elapsed
         );
     }
+    if args.check_step {
+        match (&finished, &split) {
+            (Finished::Complete(_), None) => {
+                let out = dir.join("step-check.csv");
+                super::tables::step_check_of(&dir, &args.step, threads, &out, quiet)?;
+            }
+            (Finished::Complete(_), Some(_)) => {
+                eprintln!("wmr: --check-step: a shard is checked after the merge: wmr step-check {}", top.display())
+            }
+            (Finished::Interrupted(_), _) => eprintln!("wmr: --check-step: not run on an interrupted sweep"),
+        }
+    }
     Ok(exit_code(&finished))
 }
 

@@ -12,10 +12,13 @@ use wmr_runner::analysis::compare::{self, Join, RunRef};
 use wmr_runner::analysis::query::{self, BestQuery, Filter};
 use wmr_runner::analysis::replay;
 use wmr_runner::analysis::replicates::{self, ReplicateQuery, Summaries};
+use wmr_runner::analysis::step_check::{self, StepCheckOptions};
 use wmr_scenario::scenario::{Scenario, parse_overrides};
 use wmr_store::table::{Cell, ResultsTable, format_number};
 
-use crate::args::{BestArgs, CheckArgs, CompareArgs, Format, JoinArg, ReportArgs, RunArgs};
+use crate::args::{
+    BestArgs, CheckArgs, CompareArgs, Format, JoinArg, ReportArgs, RunArgs, StepCheckArgs, StepCheckFlags,
+};
 
 fn warn_if_interrupted(table: &ResultsTable, what: &str) {
     if let Some((rows, runs)) = table.interrupted() {
@@ -645,4 +648,87 @@ pub fn scenario_from_results(args: &RunArgs) -> Result<Scenario> {
     }
     let overrides = parse_overrides(&args.set)?;
     Ok(rebuilt.with(&overrides)?)
+}
+
+/// Runs `wmr step-check`.
+pub fn step_check(args: StepCheckArgs) -> Result<ExitCode> {
+    let threads = super::threads(args.threads, false)?;
+    let out = match &args.out {
+        Some(p) => p.clone(),
+        None if args.results.is_dir() => args.results.join("step-check.csv"),
+        None => args.results.with_extension("step-check.csv"),
+    };
+    let sensitive = step_check_of(&args.results, &args.check, threads, &out, false)?;
+    Ok(if sensitive > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+/// The integration-step check of the table at `results` into the CSV `out`, with its
+/// summary printed (rows too unless `brief`); returns the number of sensitive runs.
+pub fn step_check_of(
+    results: &std::path::Path,
+    flags: &StepCheckFlags,
+    threads: usize,
+    out: &std::path::Path,
+    brief: bool,
+) -> Result<usize> {
+    if !(flags.rtol > 0.0 && flags.rtol.is_finite()) {
+        bail!("--step-rtol {}: expected a finite number > 0", flags.rtol);
+    }
+    if out.extension().is_none_or(|e| e != "csv") {
+        bail!("--out {}: expected a .csv file", out.display());
+    }
+    let table = ResultsTable::open(results)?;
+    let options = StepCheckOptions { sample: flags.sample, rtol: flags.rtol };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    let checked = pool.install(|| step_check::check_step(&table, options))?;
+    wmr_store::atomic::write_bytes(out, step_check::to_csv(&checked).as_bytes())?;
+    let diverged = checked.iter().filter(|c| c.status == "diverged").count();
+    let sensitive: Vec<&step_check::Checked> = checked.iter().filter(|c| c.sensitive).collect();
+    let flipped = sensitive.iter().filter(|c| c.status != c.status_half_step.as_str()).count();
+    let steps: Vec<f64> = checked.iter().map(|c| c.step).collect();
+    let step = match steps.iter().copied().reduce(f64::max) {
+        Some(hi) if steps.iter().all(|&h| h == hi) => format!("h/2 = {} s", format_number(hi / 2.0)),
+        _ => "h/2".to_owned(),
+    };
+    println!(
+        "{}: {diverged} diverged and {} completed runs again at {step} with the control period fixed (rtol {}): {} integration-sensitive ({flipped} changed status)",
+        table.display_name(),
+        checked.len() - diverged,
+        flags.rtol,
+        sensitive.len()
+    );
+    let metrics = step_check::by_metric(&checked);
+    if !metrics.is_empty() {
+        let stable: Vec<&str> =
+            wmr_model::METRICS.iter().map(|m| m.name).filter(|n| !metrics.iter().any(|(m, _, _)| m == n)).collect();
+        println!("\n{:<18} {:>6}  largest relative change", "metric", "runs");
+        for (m, runs, largest) in &metrics {
+            println!("{m:<18} {runs:>6}  {}", format_number(*largest));
+        }
+        println!("within rtol in every run: {}", if stable.is_empty() { "none".to_owned() } else { stable.join(", ") });
+    }
+    if !brief && !sensitive.is_empty() {
+        println!(
+            "\n{:>7}  {:<16}  {:<9}  {:<9}  {:>11}  {:>11}  largest change",
+            "index", "run_id", "status", "at h/2", "diverged_at", "at h/2"
+        );
+        let at = |v: Option<f64>| v.map_or("—".to_owned(), format_number);
+        for c in sensitive.iter().take(40) {
+            let change = c.largest_change.map_or(String::new(), |(m, v)| format!("{m} {}", format_number(v)));
+            println!(
+                "{:>7}  {:<16}  {:<9}  {:<9}  {:>11}  {:>11}  {change}",
+                c.index,
+                c.run_id,
+                c.status,
+                c.status_half_step.as_str(),
+                at(c.diverged_at.0),
+                at(c.diverged_at.1)
+            );
+        }
+        if sensitive.len() > 40 {
+            println!("… and {} more", sensitive.len() - 40);
+        }
+    }
+    println!("wrote {}", out.display());
+    Ok(sensitive.len())
 }
