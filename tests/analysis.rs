@@ -257,12 +257,21 @@ fn best_refuses_unknown_names_and_mistyped_filters() {
     let (_dir, table) = made_table("errors");
     let err = best(&table, &query("ise_z", 1, &[], &[])).unwrap_err();
     assert!(matches!(err, QueryError::UnknownMetric { .. }));
-    assert!(err.to_string().starts_with("unknown metric `ise_z`; metrics: ise_x, iae_x, itae_x, "), "{err}");
+    assert!(
+        err.to_string().starts_with("unknown metric `ise_z`; did you mean `ise_x`? metrics: ise_x, iae_x, itae_x, "),
+        "{err}"
+    );
+    let err = best(&table, &query("speed", 1, &[], &[])).unwrap_err().to_string();
+    assert!(err.starts_with("unknown metric `speed`; metrics: ise_x, "), "no suggestion for a far name: {err}");
     let err = best(&table, &query("ise_x", 1, &[], &["alpha=0.5"])).unwrap_err().to_string();
-    assert!(err.starts_with("--where \"alpha=0.5\": unknown column `alpha`; columns: index, run_id, block,"), "{err}");
-    assert!(err.contains("surface_alpha"), "{err}");
-    let err = best(&table, &query("ise_x", 1, &["alpha"], &[])).unwrap_err().to_string();
-    assert!(err.starts_with("--group-by: unknown column `alpha`"), "{err}");
+    assert!(
+        err.starts_with(
+            "--where \"alpha=0.5\": unknown column `alpha`; did you mean `surface_alpha`? columns: index, run_id, block,"
+        ),
+        "{err}"
+    );
+    let err = best(&table, &query("ise_x", 1, &["trajectroy"], &[])).unwrap_err().to_string();
+    assert!(err.starts_with("--group-by: unknown column `trajectroy`; did you mean `trajectory`? columns: "), "{err}");
     let err = best(&table, &query("ise_x", 1, &[], &["preset<ismc"])).unwrap_err().to_string();
     assert_eq!(err, "--where \"preset<ismc\": column `preset` holds text; expected = or !=");
     let err = best(&table, &query("ise_x", 1, &[], &["surface_alpha=high"])).unwrap_err().to_string();
@@ -309,7 +318,11 @@ fn best_prints_text_json_and_csv() {
 
     let out = wmr(&["best", d, "--metric", "ise_z"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).starts_with("wmr: unknown metric `ise_z`; metrics: ise_x, iae_x,"), "{}", stderr(&out));
+    let message = format!(
+        "wmr: unknown metric `ise_z`; did you mean `ise_x`? metrics: {}\n",
+        wmr_model::METRICS.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
+    );
+    assert_eq!(stderr(&out), message, "one line, with the suggestion");
     assert!(stdout(&out).is_empty());
     let out = wmr(&["best", d, "--where", "surface_alpha~1"]);
     assert_eq!(out.status.code(), Some(2));

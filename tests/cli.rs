@@ -139,6 +139,41 @@ fn run_config_file_and_bad_input() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[test]
+fn a_mistyped_name_is_refused_on_one_line_with_the_name_it_is_close_to() {
+    let tables = "preset, trajectory, plant, initial, reference, kinematic, surface, reaching, observer, fault, \
+                  solver, control, nominal, noise";
+    for (args, message) in [
+        (
+            vec!["run", "--set", "surfce.alpha=0.5"],
+            format!("unknown key `surfce.alpha`; did you mean `surface.alpha`? (expected one of: {tables})"),
+        ),
+        (
+            vec!["run", "--set", "surface.alfa=0.5"],
+            "unknown key `surface.alfa`; did you mean `surface.alpha`? (expected one of: alpha, epsilon, lambda, \
+             method, memory)"
+                .to_owned(),
+        ),
+        (
+            vec!["run", "--set", "onset=5"],
+            format!("unknown key `onset`; did you mean `fault.onset`? (expected one of: {tables})"),
+        ),
+        (
+            vec!["run", "--set", "trajectory=eigth"],
+            "`trajectory`: unknown variant `eigth`, expected one of `circle`, `eight`, `lemniscate`; did you mean \
+             `eight`?"
+                .to_owned(),
+        ),
+        // Nothing close: no suggestion.
+        (vec!["run", "--set", "colour=2"], format!("unknown key `colour` (expected one of: {tables})")),
+    ] {
+        let out = wmr(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert_eq!(stderr(&out), format!("wmr: {message}\n"), "{args:?}");
+        assert!(stdout(&out).is_empty(), "{args:?}");
+    }
+}
+
 const SPEC: &str = r#"# a small sweep for the command-line tests
 name = "cli"
 [base]

@@ -90,5 +90,10 @@ mod tests {
             ),
             "{err}"
         );
+        assert_eq!(
+            "fosmc_sta".parse::<Preset>().unwrap_err(),
+            "unknown variant `fosmc_sta`, expected one of `ismc`, `ismc-era`, `ismc-sta`, `fosmc`, `fosmc-era`, \
+             `fosmc-sta`; did you mean `fosmc-sta`?"
+        );
     }
 }

@@ -46,6 +46,7 @@ mod params;
 mod plant;
 mod reference;
 mod stepping;
+mod suggest;
 
 pub use angle::wrap_angle;
 pub use control::{ControlParams, PERIOD_TOLERANCE, control_instants};
@@ -62,3 +63,4 @@ pub use stepping::{
     Command, Experiment, FeedbackLaw, GUARD_INTERVAL, Measurement, NoProbe, Outcome, Probe, SolverParams, StepSample,
     Termination, simulate, simulate_guarded, simulate_with_noise,
 };
+pub use suggest::{closest, did_you_mean};

@@ -115,7 +115,13 @@ macro_rules! by_name {
             type Err = String;
             fn from_str(s: &str) -> Result<Self, String> {
                 <$t as $crate::Named>::from_name(s).ok_or_else(|| {
-                    format!("unknown variant `{s}`, expected one of {}", <$t as $crate::Named>::name_list())
+                    let names = <$t as $crate::Named>::names();
+                    let near = $crate::closest(s, names.iter().map(String::as_str));
+                    format!(
+                        "unknown variant `{s}`, expected one of {}{}",
+                        <$t as $crate::Named>::name_list(),
+                        $crate::did_you_mean(near)
+                    )
                 })
             }
         }

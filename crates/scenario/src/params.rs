@@ -12,7 +12,7 @@
 use std::fmt;
 use std::sync::OnceLock;
 
-use wmr_model::{Field, Parameters, Range, Slot, show_number};
+use wmr_model::{Field, Parameters, Range, Slot, closest, did_you_mean, show_number};
 
 use crate::scenario::{Scenario, ScenarioError};
 
@@ -301,7 +301,10 @@ impl ParamRef {
                 other => {
                     let list = options.iter().map(|o| format!("`{o}`")).collect::<Vec<_>>().join(", ");
                     match other {
-                        toml::Value::String(s) => Err(format!("unknown variant `{s}`, expected one of {list}")),
+                        toml::Value::String(s) => {
+                            let near = closest(s, options.iter().map(String::as_str));
+                            Err(format!("unknown variant `{s}`, expected one of {list}{}", did_you_mean(near)))
+                        }
                         _ => Err(format!("expected one of {list}, got {}", show_toml(other))),
                     }
                 }
@@ -357,9 +360,12 @@ fn show_toml(v: &toml::Value) -> String {
     }
 }
 
-/// The error for a path that names no parameter: the keys known where the lookup failed.
+/// The error for a path that names no parameter: the keys known where the lookup failed,
+/// and the parameter (or table) it was probably meant to be, with its element index.
 fn unknown(path: &str, keys: &str) -> ScenarioError {
     let table = parameters();
+    let names = table.iter().map(|p| p.path.as_str()).chain(TABLES[1..].iter().copied());
+    let suggestion = closest(keys, names).map(|near| format!("{near}{}", &path[keys.len()..]));
     let (head, _) = keys.rsplit_once('.').unwrap_or(("", keys));
     let known: Vec<String> = if TABLES.contains(&keys) && !keys.is_empty() {
         // A table, not a parameter: list its parameters by their paths.
@@ -378,7 +384,7 @@ fn unknown(path: &str, keys: &str) -> ScenarioError {
             .chain(TABLES[1..].iter().map(|t| t.to_string()))
             .collect()
     };
-    ScenarioError::UnknownKey { path: path.to_owned(), known }
+    ScenarioError::UnknownKey { path: path.to_owned(), suggestion, known }
 }
 
 #[cfg(test)]
@@ -461,12 +467,28 @@ mod tests {
                 "pid",
                 "unknown variant `pid`, expected one of `ismc`, `ismc-era`, `ismc-sta`, `fosmc`, `fosmc-era`, `fosmc-sta`",
             ),
+            (
+                "preset",
+                "fosmc_sta",
+                "unknown variant `fosmc_sta`, expected one of `ismc`, `ismc-era`, `ismc-sta`, `fosmc`, `fosmc-era`, \
+                 `fosmc-sta`; did you mean `fosmc-sta`?",
+            ),
             ("plant.torque_limit", "big", "expected a number, got \"big\" (or \"none\")"),
         ] {
             assert_eq!(set(path, text).unwrap_err(), message, "{path} = {text}");
         }
         for (path, message) in [
-            ("surface.alfa", "unknown key `surface.alfa` (expected one of: alpha, epsilon, lambda, method, memory)"),
+            (
+                "surface.alfa",
+                "unknown key `surface.alfa`; did you mean `surface.alpha`? (expected one of: alpha, epsilon, lambda, \
+                 method, memory)",
+            ),
+            (
+                "fault.los[1]",
+                "unknown key `fault.los[1]`; did you mean `fault.loss[1]`? (expected one of: enabled, onset, loss, \
+                 bias, frequency, ramp)",
+            ),
+            ("surface.gain", "unknown key `surface.gain` (expected one of: alpha, epsilon, lambda, method, memory)"),
             ("reaching.k1[2]", "bad key `reaching.k1[2]`: index 2 is out of range for a vector of 2"),
             ("surface.alpha[0]", "bad key `surface.alpha[0]`: only vectors take an index"),
             ("surface..alpha", "bad key `surface..alpha`: keys are separated by single dots"),

@@ -13,7 +13,7 @@ use wmr_controller::{
 };
 use wmr_model::{
     ControlParams, Experiment, FaultParams, Field, InitialState, InvalidParameter, NoiseParams, Parameters,
-    PlantParams, ReferenceParams, Slot, SolverParams, Trajectory, Violations, check_slot, normalize_zero,
+    PlantParams, ReferenceParams, Slot, SolverParams, Trajectory, Violations, check_slot, did_you_mean, normalize_zero,
 };
 
 use crate::params::{ParamRef, ParamValue, parameters};
@@ -84,10 +84,12 @@ impl Default for Scenario {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ScenarioError {
     /// A path that names no parameter.
-    #[error("unknown key `{path}`{}", suggestion(.known))]
+    #[error("unknown key `{path}`{}{}", did_you_mean(.suggestion.as_deref()), expected(.known))]
     UnknownKey {
         /// The path as written.
         path: String,
+        /// The path it was probably meant to be, if one is close.
+        suggestion: Option<String>,
         /// Known keys at the level where the lookup failed.
         known: Vec<String>,
     },
@@ -115,7 +117,7 @@ pub enum ScenarioError {
     OutOfRange(Vec<InvalidParameter>),
 }
 
-fn suggestion(known: &[String]) -> String {
+fn expected(known: &[String]) -> String {
     if known.is_empty() { String::new() } else { format!(" (expected one of: {})", known.join(", ")) }
 }
 
@@ -325,7 +327,13 @@ mod tests {
         );
         check(
             &[("surface.alfa", "0.5")],
-            "unknown key `surface.alfa` (expected one of: alpha, epsilon, lambda, method, memory)",
+            "unknown key `surface.alfa`; did you mean `surface.alpha`? (expected one of: alpha, epsilon, lambda, \
+             method, memory)",
+        );
+        check(
+            &[("surfce.alpha", "0.5")],
+            "unknown key `surfce.alpha`; did you mean `surface.alpha`? (expected one of: preset, trajectory, plant, \
+             initial, reference, kinematic, surface, reaching, observer, fault, solver, control, nominal, noise)",
         );
         check(
             &[("reaching.k1", "[1, 2, 3]")],

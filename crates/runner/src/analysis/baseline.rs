@@ -40,7 +40,7 @@ use std::path::{Path, PathBuf};
 
 use indexmap::IndexMap;
 use thiserror::Error;
-use wmr_model::METRICS;
+use wmr_model::{METRICS, closest, did_you_mean};
 
 use crate::analysis::query::{self, Direction, QueryError};
 use wmr_store::table::{Cell, ResultsTable, format_number};
@@ -100,12 +100,14 @@ pub enum BaselineError {
         expected: String,
     },
     /// A key the format does not have.
-    #[error("{path}: unknown key `{key}`; expected one of {expected}")]
+    #[error("{path}: unknown key `{key}`; expected one of {expected}{}", did_you_mean(.suggestion.as_deref()))]
     UnknownKey {
         /// The file.
         path: PathBuf,
         /// Dotted key.
         key: String,
+        /// The key it was probably meant to be, if one is close.
+        suggestion: Option<String>,
         /// The keys allowed there.
         expected: String,
     },
@@ -330,6 +332,7 @@ impl Parser<'_> {
                 return Err(BaselineError::UnknownKey {
                     path: self.path.to_owned(),
                     key: format!("{prefix}{k}"),
+                    suggestion: closest(k, allowed.iter().copied()).map(|a| format!("{prefix}{a}")),
                     expected: allowed.iter().map(|a| format!("`{a}`")).collect::<Vec<_>>().join(", "),
                 });
             }
@@ -449,7 +452,10 @@ impl Baseline {
                 for (name, v) in p.table(m, &format!("{at}.metrics"))? {
                     let mk = format!("{at}.metrics.{name}");
                     let Some(dir) = query::direction(name) else {
-                        return Err(p.key_error(&mk, &format!("a metric name; metrics: {}", query::metric_list())));
+                        let near = did_you_mean(query::closest_metric(name));
+                        return Err(
+                            p.key_error(&mk, &format!("a metric name; metrics: {}{near}", query::metric_list()))
+                        );
                     };
                     let e = p.table(v, &mk)?;
                     p.only(e, &format!("{mk}."), &["best", "direction", "rtol", "atol", "no_value"])?;
@@ -826,11 +832,22 @@ mod tests {
             ),
             ("[defaults]\nrtol = -1\n", "b.toml: key `defaults.rtol`: expected a finite number ≥ 0"),
             ("colour = 1\n", "b.toml: unknown key `colour`; expected one of `spec`, "),
+            (
+                "[defaults]\nrtl = 0.1\n",
+                "b.toml: unknown key `defaults.rtl`; expected one of `rtol`, `atol`; did you mean `defaults.rtol`?",
+            ),
+            (
+                "[[group]]\nkey = { preset = \"ismc\" }\n[group.metrics]\nise_x_pots = { best = 1 }\n",
+                "b.toml: key `group[0].metrics.ise_x_pots`: expected a metric name; metrics: ise_x, ",
+            ),
         ];
         for (tail, want) in cases {
             let err = parse(&format!("{head}{tail}")).unwrap_err();
             assert!(err.starts_with(want), "{err}\nwanted {want}");
         }
+        let pots = "[[group]]\nkey = { preset = \"ismc\" }\n[group.metrics]\nise_x_pots = { best = 1 }\n";
+        let err = parse(&format!("{head}{pots}")).unwrap_err();
+        assert!(err.ends_with("fault_est_rms; did you mean `ise_x_post`?"), "{err}");
         let err = parse("runs = 4\n").unwrap_err();
         assert!(err.starts_with("b.toml: key `spec_hash`: expected the SHA-256"), "{err}");
         let err = parse("runs = \n").unwrap_err();

@@ -26,7 +26,7 @@ use wmr_store::table::ResultsTable;
 
 use wmr_scenario::params::ParamRef;
 
-use crate::analysis::query::{Direction, direction, metric_list};
+use crate::analysis::query::{Direction, direction, not_a_metric};
 use crate::run::rows::param_columns;
 use crate::search::tune::{Aggregate, Constraint};
 
@@ -133,9 +133,8 @@ pub fn fronts(
     let mut directions = [Direction::Lower; 2];
     let mut columns = Vec::new();
     for (k, m) in metrics.iter().enumerate() {
-        directions[k] = direction(m).ok_or_else(|| {
-            ParetoError(format!("{name}: `{m}` is not a metric (expected one of: {})", metric_list()))
-        })?;
+        directions[k] =
+            direction(m).ok_or_else(|| ParetoError(format!("{name}: `{m}` is not a metric{}", not_a_metric(m))))?;
         columns.push(table.float(m).ok_or_else(|| ParetoError(format!("{name}: no column `{m}`")))?);
     }
     let aggregate = match record.aggregate.as_str() {

@@ -29,7 +29,7 @@ use std::str::FromStr;
 
 use thiserror::Error;
 use wmr_controller::Preset;
-use wmr_model::{METRICS, Named, Trajectory};
+use wmr_model::{METRICS, Named, Trajectory, closest, did_you_mean};
 
 use wmr_store::table::{Cell, Column, ColumnKind, ResultsTable};
 
@@ -90,14 +90,36 @@ pub fn metric_list() -> String {
     METRICS.iter().map(|m| m.name).collect::<Vec<_>>().join(", ")
 }
 
+/// The metric `name` was probably meant to be, if one is close ([`wmr_model::closest`]).
+pub fn closest_metric(name: &str) -> Option<&'static str> {
+    closest(name, METRICS.iter().map(|m| m.name))
+}
+
+/// What a message says after refusing `name` as a metric: a suggestion if one is close,
+/// then every metric: `` ; did you mean `ise_x`? (expected one of: ise_x, iae_x, …)``.
+pub fn not_a_metric(name: &str) -> String {
+    format!("{} (expected one of: {})", did_you_mean(closest_metric(name)), metric_list())
+}
+
+/// What follows a refused name: `` ; did you mean `x`? LABEL: LIST`` with a suggestion,
+/// `; LABEL: LIST` without.
+fn then_list(suggestion: &Option<String>, label: &str, list: &str) -> String {
+    match suggestion {
+        Some(s) => format!("{} {label}: {list}", did_you_mean(Some(s))),
+        None => format!("; {label}: {list}"),
+    }
+}
+
 /// A problem with a query.
 #[derive(Debug, Error, PartialEq)]
 pub enum QueryError {
     /// Not a metric.
-    #[error("unknown metric `{name}`; metrics: {available}")]
+    #[error("unknown metric `{name}`{}", then_list(.suggestion, "metrics", .available))]
     UnknownMetric {
         /// What was asked for.
         name: String,
+        /// The metric it was probably meant to be, if one is close.
+        suggestion: Option<String>,
         /// Every metric.
         available: String,
     },
@@ -110,12 +132,14 @@ pub enum QueryError {
         metric: String,
     },
     /// A column the table does not have.
-    #[error("{context}: unknown column `{name}`; columns: {available}")]
+    #[error("{context}: unknown column `{name}`{}", then_list(.suggestion, "columns", .available))]
     UnknownColumn {
         /// Where it was named (`--where x=1`, `--group-by`).
         context: String,
         /// The name.
         name: String,
+        /// The column it was probably meant to be, if one is close.
+        suggestion: Option<String>,
         /// Every column of the table.
         available: String,
     },
@@ -285,6 +309,7 @@ fn lookup<'t>(table: &'t ResultsTable, name: &str, context: &str) -> Result<&'t 
     table.column(name).ok_or_else(|| QueryError::UnknownColumn {
         context: context.to_owned(),
         name: name.to_owned(),
+        suggestion: closest(name, table.column_names().iter().map(String::as_str)).map(str::to_owned),
         available: columns_list(table),
     })
 }
@@ -356,8 +381,11 @@ pub fn check_columns(table: &ResultsTable, names: &[String], context: &str) -> R
 
 /// Checks that `metric` is a known metric and a column of `table`; returns its direction.
 pub fn metric_direction(table: &ResultsTable, metric: &str) -> Result<Direction, QueryError> {
-    let dir = direction(metric)
-        .ok_or_else(|| QueryError::UnknownMetric { name: metric.to_owned(), available: metric_list() })?;
+    let dir = direction(metric).ok_or_else(|| QueryError::UnknownMetric {
+        name: metric.to_owned(),
+        suggestion: closest_metric(metric).map(str::to_owned),
+        available: metric_list(),
+    })?;
     match table.column(metric) {
         Some(Column::Float(_)) => Ok(dir),
         _ => Err(QueryError::MissingMetric { table: table.display_name(), metric: metric.to_owned() }),

@@ -29,8 +29,9 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use thiserror::Error;
+use wmr_model::{closest, did_you_mean};
 
-use crate::analysis::query::{Direction, direction, metric_list};
+use crate::analysis::query::{Direction, direction, not_a_metric};
 use wmr_scenario::sweep::design::SplitMix64;
 use wmr_scenario::sweep::sensitivity_design::{Design, Method, Role};
 use wmr_scenario::sweep::{BlockKind, DEFAULT_MAX_RUNS, Sweep};
@@ -310,11 +311,11 @@ pub struct SensitivityResult {
 #[derive(Debug, Error, PartialEq)]
 pub enum SensitivityError {
     /// Not a metric.
-    #[error("--metric {0}: not a metric (expected one of: {list})", list = metric_list())]
+    #[error("--metric {name}: not a metric{hint}", name = .0, hint = not_a_metric(.0))]
     UnknownMetric(String),
-    /// A group-by column the table lacks.
-    #[error("--group-by {0}: no such column in the table")]
-    UnknownColumn(String),
+    /// A group-by column the table lacks, and the column it was probably meant to be.
+    #[error("--group-by {name}: no such column in the table{hint}", name = .0, hint = did_you_mean(.1.as_deref()))]
+    UnknownColumn(String, Option<String>),
     /// The sweep file in the manifest does not parse.
     #[error("{table}: the sweep file in its manifest does not parse: {message}")]
     Spec {
@@ -406,7 +407,8 @@ pub fn analyze(table: &ResultsTable, query: &SensitivityQuery) -> Result<Sensiti
     let metric = table.float(&query.metric).ok_or_else(|| SensitivityError::UnknownMetric(query.metric.clone()))?;
     for c in &query.group_by {
         if table.column(c).is_none() {
-            return Err(SensitivityError::UnknownColumn(c.clone()));
+            let near = closest(c, table.column_names().iter().map(String::as_str));
+            return Err(SensitivityError::UnknownColumn(c.clone(), near.map(str::to_owned)));
         }
     }
     let roles = table.text("design_role");

@@ -52,7 +52,7 @@ use std::path::Path;
 
 use indexmap::IndexMap;
 use wmr_controller::{Preset, ReachingKind, SurfaceKind};
-use wmr_model::{METRICS, Named};
+use wmr_model::{METRICS, Named, closest, did_you_mean};
 use wmr_optim::{Ask, FrontConfig, FrontSearch, GlobalSearch, Phase, SearchConfig, Told, Told2};
 use wmr_scenario::params::{Kind, ParamRef, ParamValue};
 use wmr_scenario::scenario::{Scenario, ScenarioError, parse_overrides};
@@ -61,7 +61,7 @@ use wmr_scenario::sweep::check_name;
 use wmr_scenario::sweep::spec::error_line;
 use wmr_store::manifest::{GainRecord, TuneRecord};
 
-use crate::analysis::query::{Direction, direction, metric_list};
+use crate::analysis::query::{Direction, direction, not_a_metric};
 use crate::search::batch::{Asked, Outcome};
 
 /// Gain sets per controller and seed, by default.
@@ -133,7 +133,7 @@ impl Objective {
     fn parse(origin: &str, metric: &str) -> Result<Objective, TuneError> {
         match direction(metric) {
             Some(direction) => Ok(Objective { metric: metric.to_owned(), direction }),
-            None => refuse!("{origin}: `{metric}`: not a metric (expected one of: {})", metric_list()),
+            None => refuse!("{origin}: `{metric}`: not a metric{}", not_a_metric(metric)),
         }
     }
 
@@ -172,10 +172,7 @@ impl Constraint {
                 }
                 let metric = m.trim();
                 if direction(metric).is_none() {
-                    refuse!(
-                        "{origin}: constraint `{t}`: `{metric}` is not a metric (expected one of: {})",
-                        metric_list()
-                    );
+                    refuse!("{origin}: constraint `{t}`: `{metric}` is not a metric{}", not_a_metric(metric));
                 }
                 let limit: f64 = match l.trim().parse() {
                     Ok(v) if f64::is_finite(v) => v,
@@ -407,7 +404,9 @@ impl TuneSpec {
         let mut presets = Vec::new();
         for n in &names {
             let Some(p) = Preset::from_name(n) else {
-                refuse!("{origin}: preset `{n}`: expected one of {}", Preset::names().join(", "));
+                let names = Preset::names();
+                let near = did_you_mean(closest(n, names.iter().map(String::as_str)));
+                refuse!("{origin}: preset `{n}`: expected one of {}{near}", names.join(", "));
             };
             if presets.contains(&p) {
                 refuse!("{origin}: preset `{n}` is listed twice");
@@ -1039,7 +1038,14 @@ mod tests {
         let f = TuneFlags::default();
         assert!(refused("name = \"../t\"\n", &f).contains("letters, digits"));
         assert!(refused("name = \"t\"\n[tune]\npresets = []\n", &f).contains("at least one"));
-        assert!(refused("name = \"t\"\n[tune]\nobjective = \"ise_z\"\n", &f).contains("not a metric"));
+        assert!(
+            refused("name = \"t\"\n[tune]\nobjective = \"ise_z\"\n", &f)
+                .contains("`ise_z`: not a metric; did you mean `ise_x`? (expected one of: ise_x, ")
+        );
+        assert!(
+            refused("name = \"t\"\n[tune]\nconstraints = [\"chatter_rigth <= 5\"]\n", &f)
+                .contains("`chatter_rigth` is not a metric; did you mean `chatter_right`? (expected one of: ")
+        );
         assert!(refused("name = \"t\"\n[tune]\naggregate = \"median\"\n", &f).contains("\"mean\" or \"worst\""));
         assert!(
             refused("name = \"t\"\n[tune]\nconstraints = [\"chatter_right <> 5\"]\n", &f).contains("expected METRIC")

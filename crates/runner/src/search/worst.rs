@@ -58,7 +58,7 @@ use std::path::Path;
 
 use indexmap::IndexMap;
 use wmr_controller::Preset;
-use wmr_model::{METRICS, Named};
+use wmr_model::{METRICS, Named, closest, did_you_mean};
 use wmr_optim::{Ask, GlobalSearch, Phase, SearchConfig, Told};
 use wmr_scenario::params::{Kind, ParamRef, ParamValue};
 use wmr_scenario::scenario::{Scenario, ScenarioError, parse_overrides};
@@ -67,7 +67,7 @@ use wmr_scenario::sweep::check_name;
 use wmr_scenario::sweep::spec::error_line;
 use wmr_store::manifest::{BoundRecord, WorstRecord};
 
-use crate::analysis::query::{Direction, direction, metric_list};
+use crate::analysis::query::{Direction, direction, not_a_metric};
 use crate::search::batch::{Asked, Outcome};
 
 /// The default box: every fault parameter over a range the model admits.
@@ -254,7 +254,7 @@ impl WorstSpec {
             .or_else(|| section.and_then(|s| s.metric.clone()))
             .unwrap_or_else(|| "ise_x_post".into());
         let Some(direction) = direction(&metric) else {
-            refuse!("{origin}: metric `{metric}`: not a metric (expected one of: {})", metric_list());
+            refuse!("{origin}: metric `{metric}`: not a metric{}", not_a_metric(&metric));
         };
 
         let names: Vec<String> = if !flags.presets.is_empty() {
@@ -270,7 +270,9 @@ impl WorstSpec {
         let mut presets = Vec::new();
         for n in &names {
             let Some(p) = Preset::from_name(n) else {
-                refuse!("{origin}: preset `{n}`: expected one of {}", Preset::names().join(", "));
+                let names = Preset::names();
+                let near = did_you_mean(closest(n, names.iter().map(String::as_str)));
+                refuse!("{origin}: preset `{n}`: expected one of {}{near}", names.join(", "));
             };
             if presets.contains(&p) {
                 refuse!("{origin}: preset `{n}` is listed twice");
@@ -915,7 +917,17 @@ mod tests {
         let big = WorstFlags { budget: Some(100_000), seeds: Some(64), ..flags(&["fault.loss=0:0.9"]) };
         assert!(refused(ok, &big).contains("more than"));
         let metric = WorstFlags { metric: Some("ise_z".into()), ..flags(&["fault.loss=0:0.9"]) };
-        assert!(refused(ok, &metric).starts_with("w.toml: metric `ise_z`: not a metric"));
+        let all = wmr_model::METRICS.iter().map(|m| m.name).collect::<Vec<_>>().join(", ");
+        assert_eq!(
+            refused(ok, &metric),
+            format!("w.toml: metric `ise_z`: not a metric; did you mean `ise_x`? (expected one of: {all})")
+        );
+        let presets = WorstFlags { presets: vec!["fosmc_sta".into()], ..flags(&["fault.loss=0:0.9"]) };
+        assert_eq!(
+            refused(ok, &presets),
+            "w.toml: preset `fosmc_sta`: expected one of ismc, ismc-era, ismc-sta, fosmc, fosmc-era, fosmc-sta; \
+             did you mean `fosmc-sta`?"
+        );
     }
 
     #[test]

@@ -1271,7 +1271,7 @@ seed = 3
         );
         assert_eq!(
             err("name = \"x\"\n[grid]\n\"surface.alfa\" = [0.1]\n"),
-            "test.toml:3: block `main`, axis `surface.alfa`: unknown key `surface.alfa` (expected one of: alpha, epsilon, lambda, method, memory)"
+            "test.toml:3: block `main`, axis `surface.alfa`: unknown key `surface.alfa`; did you mean `surface.alpha`? (expected one of: alpha, epsilon, lambda, method, memory)"
         );
         assert_eq!(
             err("name = \"x\"\ngird = 1\n"),

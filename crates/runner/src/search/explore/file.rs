@@ -110,8 +110,8 @@ fn boundary(v: &toml::Value) -> Result<Boundary, String> {
         .to_owned();
     if crate::analysis::query::direction(&metric).is_none() {
         return Err(format!(
-            "boundary: metric `{metric}` is not a metric (expected one of: {})",
-            crate::analysis::query::metric_list()
+            "boundary: metric `{metric}` is not a metric{}",
+            crate::analysis::query::not_a_metric(&metric)
         ));
     }
     let preset = |key: &str| -> Result<Option<Preset>, String> {
@@ -296,7 +296,11 @@ levels = 3
     fn bad_files_get_one_line_naming_the_key() {
         let cases = [
             (GOOD.replace("\"status\"", "\"ok\""), "e.toml: [explore] boundary: expected \"status\""),
-            (GOOD.replace("\"status\"", "{ metric = \"nope\", below = 1 }"), "metric `nope` is not a metric"),
+            (GOOD.replace("\"status\"", "{ metric = \"nope\", below = 1 }"), "metric `nope` is not a metric (expected"),
+            (
+                GOOD.replace("\"status\"", "{ metric = \"pos_err_max_pots\", below = 1 }"),
+                "metric `pos_err_max_pots` is not a metric; did you mean `pos_err_max_post`? (expected one of: ise_x,",
+            ),
             (GOOD.replace("\"status\"", "{ metric = \"ise_x\", below = \"x\" }"), "`below`: expected a finite number"),
             (
                 GOOD.replace("\"status\"", "{ metric = \"ise_x\", preset = \"ismc\", over = \"ismc\" }"),
