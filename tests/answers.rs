@@ -357,11 +357,9 @@ fn the_shipped_worst_spec_parses() {
     std::fs::write(&bad, "name = \"b\"\n[worst]\nbudjet = 3\n").unwrap();
     let o = wmr(&["worst", bad.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("bad.toml:3: unknown field `budjet`"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("bad.toml:3: unknown field `budjet`, expected one of "), "{err}");
+    assert!(err.ends_with("; did you mean `budget`?\n") && err.lines().count() == 1, "{err}");
 }
 
 /// The text of `html` from the first `start` to the next `end` after it.

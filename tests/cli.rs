@@ -99,13 +99,23 @@ fn run_config_file_and_bad_input() {
     std::fs::write(&bad, "preset = \"ismc\"\n[surface]\nalpha = 0.5\ngamma = 2\n").unwrap();
     let out = wmr(&["run", "--config", bad.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
-    let err = stderr(&out);
-    assert!(
-        err.starts_with("wmr: ")
-            && err.contains("bad.toml")
-            && err.contains("line 4")
-            && err.contains("unknown field `gamma`"),
-        "{err}"
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "wmr: {}:4: unknown field `gamma`, expected one of `alpha`, `epsilon`, `lambda`, `method`, `memory`\n",
+            bad.display()
+        )
+    );
+    std::fs::write(&bad, "preset = \"ismc\"\n[surface]\naplha = 0.5\n").unwrap();
+    let out = wmr(&["run", "--config", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "wmr: {}:3: unknown field `aplha`, expected one of `alpha`, `epsilon`, `lambda`, `method`, `memory`; did \
+             you mean `alpha`?\n",
+            bad.display()
+        )
     );
 
     for (args, message) in [

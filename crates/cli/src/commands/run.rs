@@ -11,6 +11,7 @@ use wmr_model::METRICS;
 use wmr_runner::run::rows::write_trace;
 use wmr_scenario::scenario::{Scenario, parse_overrides};
 use wmr_scenario::simulation::{Status, Trace, Workspace, simulate_with_probe};
+use wmr_scenario::sweep::spec::{error_line, error_message};
 
 use crate::args::{PlotArgs, RunArgs};
 
@@ -18,7 +19,10 @@ fn scenario_from(args: &RunArgs) -> Result<Scenario> {
     let base = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-            Scenario::from_toml(&text).map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e))?
+            Scenario::from_toml(&text).map_err(|e| {
+                let line = error_line(&text, &e).map_or(String::new(), |l| format!(":{l}"));
+                anyhow::anyhow!("{}{line}: {}", path.display(), error_message(&e))
+            })?
         }
         None => Scenario::default(),
     };

@@ -382,7 +382,7 @@ impl Baseline {
         let root: toml::Table = toml::from_str(text).map_err(|e| BaselineError::Syntax {
             path: path.to_owned(),
             line: wmr_scenario::sweep::spec::error_line(text, &e).unwrap_or(1),
-            message: e.message().trim().to_owned(),
+            message: wmr_scenario::sweep::spec::error_message(&e),
         })?;
         let p = Parser { path };
         p.only(&root, "", &["spec", "spec_hash", "runs", "group_by", "defaults", "group"])?;

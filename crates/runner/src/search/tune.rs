@@ -58,7 +58,7 @@ use wmr_scenario::params::{Kind, ParamRef, ParamValue};
 use wmr_scenario::scenario::{Scenario, ScenarioError, parse_overrides};
 use wmr_scenario::simulation::Status;
 use wmr_scenario::sweep::check_name;
-use wmr_scenario::sweep::spec::error_line;
+use wmr_scenario::sweep::spec::{error_line, error_message};
 use wmr_store::manifest::{GainRecord, TuneRecord};
 
 use crate::analysis::query::{Direction, direction, not_a_metric};
@@ -382,7 +382,7 @@ impl TuneSpec {
         let origin = path.display().to_string();
         let file: File = toml::from_str(text).map_err(|e| {
             let line = error_line(text, &e).map_or(String::new(), |l| format!(":{l}"));
-            TuneError(format!("{origin}{line}: {}", e.message().trim_end()))
+            TuneError(format!("{origin}{line}: {}", error_message(&e)))
         })?;
         if let Err(message) = check_name(&file.name) {
             refuse!("{origin}: name = {:?}: {message}", file.name);

@@ -64,7 +64,7 @@ use wmr_scenario::params::{Kind, ParamRef, ParamValue};
 use wmr_scenario::scenario::{Scenario, ScenarioError, parse_overrides};
 use wmr_scenario::simulation::Status;
 use wmr_scenario::sweep::check_name;
-use wmr_scenario::sweep::spec::error_line;
+use wmr_scenario::sweep::spec::{error_line, error_message};
 use wmr_store::manifest::{BoundRecord, WorstRecord};
 
 use crate::analysis::query::{Direction, direction, not_a_metric};
@@ -196,12 +196,11 @@ pub fn base_of(text: &str, overrides: &[String]) -> Result<Scenario, WorstError>
     let table: toml::Table = if text.is_empty() {
         toml::Table::new()
     } else {
-        toml::from_str(text).map_err(|e| WorstError(format!("its file: {}", e.message().trim_end())))?
+        toml::from_str(text).map_err(|e| WorstError(format!("its file: {}", error_message(&e))))?
     };
     let base = table.get("base").and_then(toml::Value::as_table).cloned().unwrap_or_default();
     let base_text = toml::to_string(&base).map_err(|e| WorstError(e.to_string()))?;
-    let base =
-        Scenario::from_toml(&base_text).map_err(|e| WorstError(format!("[base]: {}", e.message().trim_end())))?;
+    let base = Scenario::from_toml(&base_text).map_err(|e| WorstError(format!("[base]: {}", error_message(&e))))?;
     let overrides = parse_overrides(overrides).map_err(|e| WorstError(format!("--set: {e}")))?;
     base.with(&overrides).map_err(|e| WorstError(format!("--set: {e}")))
 }
@@ -239,7 +238,7 @@ impl WorstSpec {
             None => None,
             Some(_) => Some(toml::from_str(text).map_err(|e| {
                 let line = error_line(text, &e).map_or(String::new(), |l| format!(":{l}"));
-                WorstError(format!("{origin}{line}: {}", e.message().trim_end()))
+                WorstError(format!("{origin}{line}: {}", error_message(&e)))
             })?),
         };
         let section = file.as_ref().map(|f| &f.worst);

@@ -14,7 +14,7 @@ use toml::Spanned;
 
 use super::design::{DesignKind, Distribution, as_written, linspace, logspace, stepped_range, unit_points};
 use super::sensitivity_design::{Design, MAX_SALTELLI_FACTORS, Method, Role};
-use super::spec::{BlockSpec, Entries, RandomSpec, SensitivitySpec, SpecFile};
+use super::spec::{BlockSpec, Entries, RandomSpec, SensitivitySpec, SpecFile, error_message};
 use wmr_model::Named;
 
 use crate::params::{Kind, ParamRef, ParamValue};
@@ -667,7 +667,7 @@ impl Sweep {
                 let o = o.min(text.len());
                 text[..o].chars().rev().take_while(|&c| c != '\n').count() + 1
             });
-            SpecError { column, ..ctx.err(offset, None, None, e.message().trim_end().to_owned()) }
+            SpecError { column, ..ctx.err(offset, None, None, error_message(&e)) }
         })?;
         let name = file.name.get_ref().clone();
         if let Err(message) = check_name(&name) {
@@ -1275,7 +1275,7 @@ seed = 3
         );
         assert_eq!(
             err("name = \"x\"\ngird = 1\n"),
-            "test.toml:2:1: unknown field `gird`, expected one of `name`, `description`, `base`, `block`, `set`, `grid`, `zip`, `random`, `sensitivity`"
+            "test.toml:2:1: unknown field `gird`, expected one of `name`, `description`, `base`, `block`, `set`, `grid`, `zip`, `random`, `sensitivity`; did you mean `grid`?"
         );
         assert_eq!(
             err("name = \"x\"\n[grid]\n\"surface.alpha\" = []\n"),

@@ -11,6 +11,29 @@ pub fn error_line(text: &str, error: &toml::de::Error) -> Option<usize> {
     error.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
 }
 
+/// A TOML error's message, on one line, with the name an unknown key or variant is
+/// close to: ``unknown field `gird`, expected one of `name`, …, `grid`, …; did you mean
+/// `grid`?`` ([`wmr_model::closest`]).
+pub fn error_message(error: &toml::de::Error) -> String {
+    let message = error.message().trim().replace('\n', " ");
+    let near = mistyped(&message);
+    format!("{message}{}", wmr_model::did_you_mean(near))
+}
+
+/// The name close to the unknown one in serde's ``unknown field `x`, expected one of `a`,
+/// `b`, …`` (or `variant`; `` `a` or `b` ``; `` `a` ``), unless the message already
+/// suggests one.
+fn mistyped(message: &str) -> Option<&str> {
+    if message.contains("did you mean") {
+        return None;
+    }
+    let rest =
+        ["unknown field `", "unknown variant `"].iter().find_map(|p| Some(&message[message.find(p)? + p.len()..]))?;
+    let (unknown, rest) = rest.split_once('`')?;
+    let (_, expected) = rest.split_once("expected ")?;
+    wmr_model::closest(unknown, expected.split('`').skip(1).step_by(2))
+}
+
 /// A table of dotted keys to values, in document order, each with its position.
 pub type Entries = IndexMap<String, Spanned<toml::Value>>;
 
@@ -100,4 +123,39 @@ pub struct SensitivitySpec {
     /// The factors: `uniform` or `log-uniform` distributions.
     #[serde(default)]
     pub axes: Entries,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+
+    fn message<T: serde::de::DeserializeOwned + std::fmt::Debug>(text: &str) -> String {
+        error_message(&toml::from_str::<T>(text).expect_err("must be refused"))
+    }
+
+    #[test]
+    fn an_unknown_key_is_answered_with_the_one_it_is_close_to() {
+        assert_eq!(
+            message::<SpecFile>("name = \"x\"\ngird = 1\n"),
+            "unknown field `gird`, expected one of `name`, `description`, `base`, `block`, `set`, `grid`, `zip`, \
+             `random`, `sensitivity`; did you mean `grid`?"
+        );
+        assert_eq!(
+            message::<Scenario>("[surface]\naplha = 0.5\n"),
+            "unknown field `aplha`, expected one of `alpha`, `epsilon`, `lambda`, `method`, `memory`; did you mean \
+             `alpha`?"
+        );
+        // Nothing close (two edits in four letters is not): serde's message as it is.
+        for key in ["gain", "alfa"] {
+            assert_eq!(
+                message::<Scenario>(&format!("[surface]\n{key} = 0.5\n")),
+                format!("unknown field `{key}`, expected one of `alpha`, `epsilon`, `lambda`, `method`, `memory`")
+            );
+        }
+        // A name that already carries its suggestion gets no second one.
+        let m = message::<Scenario>("preset = \"fosmc_sta\"\n");
+        assert!(m.ends_with("`fosmc-sta`; did you mean `fosmc-sta`?"), "{m}");
+        assert_eq!(m.matches("did you mean").count(), 1, "{m}");
+    }
 }

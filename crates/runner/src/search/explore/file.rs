@@ -27,6 +27,7 @@ use wmr_controller::Preset;
 use super::{Axis, Boundary, Lattice, Search};
 use wmr_scenario::params::{Kind, ParamRef, ParamValue};
 use wmr_scenario::scenario::Scenario;
+use wmr_scenario::sweep::spec::{error_line, error_message};
 
 /// Nodes per axis of the initial grid when the file does not say.
 pub const DEFAULT_INITIAL: usize = 9;
@@ -165,14 +166,13 @@ impl ExploreSpec {
     pub fn parse(path: &Path, text: &str, overrides: &Overrides) -> Result<Self, String> {
         let origin = path.display().to_string();
         let file: File = toml::from_str(text).map_err(|e| {
-            let line = wmr_scenario::sweep::spec::error_line(text, &e);
-            format!("{origin}:{}: {}", line.map_or(String::new(), |l| l.to_string()), e.message().trim_end())
+            let line = error_line(text, &e).map_or(String::new(), |l| l.to_string());
+            format!("{origin}:{line}: {}", error_message(&e))
         })?;
         let at = |what: String| format!("{origin}: [explore] {what}");
         let boundary = boundary(&file.explore.boundary).map_err(at)?;
         let base_text = toml::to_string(&file.base).map_err(|e| format!("{origin}: [base]: {e}"))?;
-        let base =
-            Scenario::from_toml(&base_text).map_err(|e| format!("{origin}: [base]: {}", e.message().trim_end()))?;
+        let base = Scenario::from_toml(&base_text).map_err(|e| format!("{origin}: [base]: {}", error_message(&e)))?;
         let base = base.with(&overrides.set).map_err(|e| format!("--set: {e}"))?;
         if let Some((p, _)) = overrides.set.iter().find(|(p, _)| p.parameter().path == "preset")
             && matches!(boundary, Boundary::Advantage { .. })
