@@ -99,13 +99,23 @@ fn run_config_file_and_bad_input() {
     std::fs::write(&bad, "preset = \"ismc\"\n[surface]\nalpha = 0.5\ngamma = 2\n").unwrap();
     let out = wmr(&["run", "--config", bad.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
-    let err = stderr(&out);
-    assert!(
-        err.starts_with("wmr: ")
-            && err.contains("bad.toml")
-            && err.contains("line 4")
-            && err.contains("unknown field `gamma`"),
-        "{err}"
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "wmr: {}:4: unknown field `gamma`, expected one of `alpha`, `epsilon`, `lambda`, `method`, `memory`\n",
+            bad.display()
+        )
+    );
+    std::fs::write(&bad, "preset = \"ismc\"\n[surface]\naplha = 0.5\n").unwrap();
+    let out = wmr(&["run", "--config", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        stderr(&out),
+        format!(
+            "wmr: {}:3: unknown field `aplha`, expected one of `alpha`, `epsilon`, `lambda`, `method`, `memory`; did \
+             you mean `alpha`?\n",
+            bad.display()
+        )
     );
 
     for (args, message) in [
@@ -137,6 +147,41 @@ fn run_config_file_and_bad_input() {
         assert!(stderr(&out).contains(message), "{args:?}: {}", stderr(&out));
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_mistyped_name_is_refused_on_one_line_with_the_name_it_is_close_to() {
+    let tables = "preset, trajectory, plant, initial, reference, kinematic, surface, reaching, observer, fault, \
+                  solver, control, nominal, noise";
+    for (args, message) in [
+        (
+            vec!["run", "--set", "surfce.alpha=0.5"],
+            format!("unknown key `surfce.alpha`; did you mean `surface.alpha`? (expected one of: {tables})"),
+        ),
+        (
+            vec!["run", "--set", "surface.alfa=0.5"],
+            "unknown key `surface.alfa`; did you mean `surface.alpha`? (expected one of: alpha, epsilon, lambda, \
+             method, memory)"
+                .to_owned(),
+        ),
+        (
+            vec!["run", "--set", "onset=5"],
+            format!("unknown key `onset`; did you mean `fault.onset`? (expected one of: {tables})"),
+        ),
+        (
+            vec!["run", "--set", "trajectory=eigth"],
+            "`trajectory`: unknown variant `eigth`, expected one of `circle`, `eight`, `lemniscate`; did you mean \
+             `eight`?"
+                .to_owned(),
+        ),
+        // Nothing close: no suggestion.
+        (vec!["run", "--set", "colour=2"], format!("unknown key `colour` (expected one of: {tables})")),
+    ] {
+        let out = wmr(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert_eq!(stderr(&out), format!("wmr: {message}\n"), "{args:?}");
+        assert!(stdout(&out).is_empty(), "{args:?}");
+    }
 }
 
 const SPEC: &str = r#"# a small sweep for the command-line tests

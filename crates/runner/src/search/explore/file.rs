@@ -28,6 +28,7 @@ use super::{Axis, Boundary, Lattice, Search};
 use wmr_scenario::params::{Kind, ParamRef, ParamValue};
 use wmr_scenario::scenario::Scenario;
 use wmr_scenario::simulation::Phase;
+use wmr_scenario::sweep::spec::{error_line, error_message};
 
 /// Nodes per axis of the initial grid when the file does not say.
 pub const DEFAULT_INITIAL: usize = 9;
@@ -119,8 +120,8 @@ fn boundary(v: &toml::Value) -> Result<Boundary, String> {
         .to_owned();
     if crate::analysis::query::direction(&metric).is_none() {
         return Err(format!(
-            "boundary: metric `{metric}` is not a metric (expected one of: {})",
-            crate::analysis::query::metric_list()
+            "boundary: metric `{metric}` is not a metric{}",
+            crate::analysis::query::not_a_metric(&metric)
         ));
     }
     let preset = |key: &str| -> Result<Option<Preset>, String> {
@@ -174,14 +175,13 @@ impl ExploreSpec {
     pub fn parse(path: &Path, text: &str, overrides: &Overrides) -> Result<Self, String> {
         let origin = path.display().to_string();
         let file: File = toml::from_str(text).map_err(|e| {
-            let line = wmr_scenario::sweep::spec::error_line(text, &e);
-            format!("{origin}:{}: {}", line.map_or(String::new(), |l| l.to_string()), e.message().trim_end())
+            let line = error_line(text, &e).map_or(String::new(), |l| l.to_string());
+            format!("{origin}:{line}: {}", error_message(&e))
         })?;
         let at = |what: String| format!("{origin}: [explore] {what}");
         let boundary = boundary(&file.explore.boundary).map_err(at)?;
         let base_text = toml::to_string(&file.base).map_err(|e| format!("{origin}: [base]: {e}"))?;
-        let base =
-            Scenario::from_toml(&base_text).map_err(|e| format!("{origin}: [base]: {}", e.message().trim_end()))?;
+        let base = Scenario::from_toml(&base_text).map_err(|e| format!("{origin}: [base]: {}", error_message(&e)))?;
         let base = base.with(&overrides.set).map_err(|e| format!("--set: {e}"))?;
         if let Some((p, _)) = overrides.set.iter().find(|(p, _)| p.parameter().path == "preset")
             && matches!(boundary, Boundary::Advantage { .. })
@@ -305,7 +305,11 @@ levels = 3
     fn bad_files_get_one_line_naming_the_key() {
         let cases = [
             (GOOD.replace("\"status\"", "\"ok\""), "e.toml: [explore] boundary: expected \"status\""),
-            (GOOD.replace("\"status\"", "{ metric = \"nope\", below = 1 }"), "metric `nope` is not a metric"),
+            (GOOD.replace("\"status\"", "{ metric = \"nope\", below = 1 }"), "metric `nope` is not a metric (expected"),
+            (
+                GOOD.replace("\"status\"", "{ metric = \"pos_err_max_pots\", below = 1 }"),
+                "metric `pos_err_max_pots` is not a metric; did you mean `pos_err_max_post`? (expected one of: ise_x,",
+            ),
             (GOOD.replace("\"status\"", "{ metric = \"ise_x\", below = \"x\" }"), "`below`: expected a finite number"),
             (
                 GOOD.replace("\"status\"", "{ metric = \"ise_x\", preset = \"ismc\", over = \"ismc\" }"),
