@@ -111,10 +111,13 @@ fn line(name: &str, preset: Preset, params: &ControllerParams, exp: &Experiment)
     let mut probe = (MetricsAccumulator::new(exp), Digest(0xcbf2_9ce4_8422_2325, 0));
     let outcome = simulate(exp, &mut law, &mut probe);
     let metrics = probe.0.finish();
-    let values: Vec<String> = metrics
-        .values()
+    // The metrics the golden lines were recorded with: `convergence_time` came later
+    // (its values are in tests/golden/paper_cases.json, checked against the trace).
+    let values: Vec<String> = wmr_model::METRICS
         .iter()
-        .map(|v| match v {
+        .zip(metrics.values())
+        .filter(|(m, _)| m.name != "convergence_time")
+        .map(|(_, v)| match v {
             Some(x) => format!("{:016x}", x.to_bits()),
             None => "none".into(),
         })
