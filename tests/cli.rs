@@ -358,3 +358,29 @@ fn plot_writes_the_figure_set_as_svg_and_keeps_existing_files() {
     assert!(wmr(&[&args[..], &["--force"]].concat()).status.success());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn run_spread_measures_what_an_ulp_of_the_initial_pose_does() {
+    let base = ["run", "--preset", "fosmc-sta", "--set", "surface.alpha=0.7", "--set", "surface.epsilon=0.6", "--json"];
+    let out = wmr(&[&base[..], &["--spread", "1"]].concat());
+    assert!(out.status.success(), "{}", stderr(&out));
+    let json: Value = serde_json::from_str(&stdout(&out)).unwrap();
+    assert_eq!(json["spread_runs"], 1);
+    // The one perturbation is x(0) moved up by ε (the default x(0) = 0.5 is below 1).
+    let moved = format!("initial.pose[0]={}", 0.5 + f64::EPSILON);
+    let other = wmr(&[&base[..3], &base[3..7], &["--set", &moved, "--json"]].concat());
+    let other: Value = serde_json::from_str(&stdout(&other)).unwrap();
+    let mut nonzero = 0;
+    for m in METRICS {
+        let (Some(a), Some(b)) = (json[m.name].as_f64(), other[m.name].as_f64()) else { continue };
+        if a == 0.0 {
+            continue;
+        }
+        let spread = json["spread"][m.name].as_f64().unwrap();
+        assert!((spread - (a - b).abs() / a.abs()).abs() <= 1e-9 * spread.max(1e-300), "{}: {spread}", m.name);
+        nonzero += usize::from(spread > 0.0);
+    }
+    // Rounding reaches the integrals of a chattering run, though far below any tolerance.
+    assert!(nonzero >= 10, "{nonzero} metrics moved");
+    assert!(json["spread"]["ise_x"].as_f64().unwrap() < 1e-4);
+}

@@ -141,6 +141,11 @@ pub struct RunArgs {
     /// The run index of the row to re-simulate (with --from).
     #[arg(long, value_name = "N", requires = "from")]
     pub index: Option<u64>,
+    /// Also run K copies with the initial pose moved by a few units in the last place
+    /// (one coordinate at a time, up and down) and print each metric's relative spread:
+    /// how much of a value is rounding, the floor under any regression tolerance.
+    #[arg(long, value_name = "K", default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=10_000))]
+    pub spread: u64,
 }
 
 /// Arguments of `wmr plot`.

@@ -44,6 +44,33 @@ fn scenario_from(args: &RunArgs) -> Result<Scenario> {
     Ok(scenario)
 }
 
+/// `scenario` with its initial pose moved by perturbation `k` (0-based): coordinate
+/// `k mod 3`, up for even `k / 3` and down for odd, by `k / 6 + 1` units in the last
+/// place at the coordinate's scale (`ε · max(|x|, 1)`: a zero coordinate moves by one
+/// ulp of 1, not by a subnormal).
+pub fn perturbed(scenario: &Scenario, k: usize) -> Scenario {
+    let mut s = *scenario;
+    let j = k % 3;
+    let sign = if (k / 3).is_multiple_of(2) { 1.0 } else { -1.0 };
+    let x = s.initial.pose[j];
+    s.initial.pose[j] = x + sign * (k / 6 + 1) as f64 * f64::EPSILON * x.abs().max(1.0);
+    s
+}
+
+/// Per metric: the largest minus the smallest value over `base` and its perturbed runs,
+/// relative to `|base|` (`None` where the base value is undefined or zero).
+fn spreads(base: &[Option<f64>], runs: &[Vec<Option<f64>>]) -> Vec<Option<f64>> {
+    base.iter()
+        .enumerate()
+        .map(|(i, b)| {
+            let b = (*b)?;
+            let values: Vec<f64> = runs.iter().filter_map(|r| r[i]).chain([b]).collect();
+            let (lo, hi) = values.iter().fold((b, b), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+            (b != 0.0).then(|| (hi - lo) / b.abs())
+        })
+        .collect()
+}
+
 fn number(v: Option<f64>) -> Value {
     v.and_then(serde_json::Number::from_f64).map_or(Value::Null, Value::Number)
 }
@@ -72,6 +99,17 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         write_trace(path, &trace, meta).with_context(|| format!("cannot write the trace {}", path.display()))?;
     }
     let values = record.metrics.map(|m| m.values());
+    let spread: Option<Vec<Option<f64>>> = (args.spread > 0).then(|| {
+        use rayon::prelude::*;
+        let runs: Vec<Vec<Option<f64>>> = (0..args.spread as usize)
+            .into_par_iter()
+            .map_init(Workspace::default, |w, k| {
+                let r = wmr_scenario::simulation::simulate(&perturbed(&scenario, k), w);
+                r.metrics.map_or(vec![None; METRICS.len()], |m| m.values().to_vec())
+            })
+            .collect();
+        spreads(&values.map_or(vec![None; METRICS.len()], |v| v.to_vec()), &runs)
+    });
     if args.json {
         let mut obj = Map::new();
         obj.insert("run_id".into(), json!(scenario.run_id()));
@@ -85,6 +123,12 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         obj.insert("wall_time".into(), number(Some(record.wall_time)));
         for (i, m) in METRICS.iter().enumerate() {
             obj.insert(m.name.into(), number(values.and_then(|v| v[i])));
+        }
+        if let Some(spread) = &spread {
+            obj.insert("spread_runs".into(), json!(args.spread));
+            let s: Map<String, Value> =
+                METRICS.iter().zip(spread).map(|(m, v)| (m.name.to_owned(), number(*v))).collect();
+            obj.insert("spread".into(), Value::Object(s));
         }
         println!("{}", Value::Object(obj));
     } else {
@@ -108,10 +152,23 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
             writeln!(out, "  phase: {} (fault onset {} s)", d.phase.as_str(), scenario.fault.onset)?;
         }
         if let Some(v) = values {
-            writeln!(out, "\n{:<18} {:>14}  unit", "metric", "value")?;
-            for (m, x) in METRICS.iter().zip(v) {
+            match &spread {
+                None => writeln!(out, "\n{:<18} {:>14}  unit", "metric", "value")?,
+                Some(_) => writeln!(
+                    out,
+                    "\n{:<18} {:>14}  {:>12}  unit   (spread over {} runs with the initial pose moved by ulps)",
+                    "metric", "value", "spread", args.spread
+                )?,
+            }
+            for (i, (m, x)) in METRICS.iter().zip(v).enumerate() {
                 let shown = x.map_or("—".to_owned(), |x| format!("{x:.6e}"));
-                writeln!(out, "{:<18} {:>14}  {}", m.name, shown, m.unit)?;
+                match &spread {
+                    None => writeln!(out, "{:<18} {:>14}  {}", m.name, shown, m.unit)?,
+                    Some(s) => {
+                        let r = s[i].map_or("—".to_owned(), |r| format!("{r:.1e}"));
+                        writeln!(out, "{:<18} {:>14}  {:>12}  {}", m.name, shown, r, m.unit)?
+                    }
+                }
             }
         }
         print!("{out}");
