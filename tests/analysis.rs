@@ -619,6 +619,12 @@ fn report_of_the_smoke_sweep_has_every_section() {
     let maps = &html[html.find("id=\"heatmaps\"").unwrap()..html.find("id=\"fault-response\"").unwrap()];
     assert!(maps.contains("<pattern id=\"hatch-0\""), "diverged cells have a pattern");
     assert!(maps.contains("every run of the cell diverged"), "legend of the diverged region");
+    // One heatmap per controller and reference: every title names its reference.
+    let titled = maps.matches("— ise_x, ").count();
+    let per_reference: usize =
+        ["circle", "eight", "lemniscate"].iter().map(|t| maps.matches(&format!("— ise_x, {t}<")).count()).sum();
+    assert!(titled > 0 && per_reference == titled, "{titled} heatmaps, {per_reference} with a reference");
+    assert!(!maps.contains("e-17<"), "rounded ticks");
     let fault = &html[html.find("id=\"fault-response\"").unwrap()..html.find("id=\"runs\"").unwrap()];
     assert_eq!(fault.matches("<svg").count(), 6, "error and torque on each of three references");
     let runs = &html[html.find("id=\"runs\"").unwrap()..];

@@ -23,8 +23,10 @@
 //!   post-fault window;
 //! - `parameters`: each chosen metric against each swept numeric parameter, per
 //!   controller: the median over the other axes with its inter-quartile band;
-//! - `heatmaps`: the first chosen metric over each pair of swept numeric parameters,
-//!   per controller (median per cell, viridis, diverged runs hatched);
+//! - `heatmaps`: the chosen metrics over each pair of swept numeric parameters, per
+//!   controller and reference (median per cell, viridis, diverged runs hatched; cells of
+//!   a fractional controller better than the best integral controller on that reference
+//!   marked; axes in the paper's symbols);
 //! - `sensitivity` (only for a table with a sensitivity design, [`sensitivity::SECTION`]):
 //!   S1 and ST with their 95 % intervals per factor, or Morris μ*, for the first metric;
 //! - `fault-response`: the best run of each controller on each reference re-simulated
@@ -181,6 +183,45 @@ fn with_unit(name: &str, unit: &str) -> String {
     if unit.is_empty() { name.to_owned() } else { format!("{name} ({unit})") }
 }
 
+/// The symbol of the paper for a parameter path, when it has one (`surface.alpha` → α,
+/// `surface.lambda[0]` → λ_v), for axis labels.
+fn symbol(path: &str) -> Option<String> {
+    let (base, index) = match path.split_once('[') {
+        Some((b, i)) => (b, i.trim_end_matches(']').parse::<usize>().ok()),
+        None => (path, None),
+    };
+    let name = match base {
+        "surface.alpha" => "α",
+        "surface.epsilon" => "ε",
+        "surface.lambda" => "λ",
+        "reaching.k" => "K",
+        "reaching.k1" => "K1",
+        "reaching.k2" => "K2",
+        "reaching.q" => "Q",
+        "fault.onset" => "T_f",
+        "fault.loss" => "ρ",
+        "fault.bias" => "b",
+        "observer.gain" => "l",
+        _ => return None,
+    };
+    Some(match index {
+        Some(0) => format!("{name}_v"),
+        Some(1) => format!("{name}_ω"),
+        Some(i) => format!("{name}[{i}]"),
+        None => name.to_owned(),
+    })
+}
+
+/// An axis label: the symbol with its unit and the column name (`λ_v (1/s^(1−α)) —
+/// surface_lambda_v`), or the column name with its unit.
+fn axis_label(column: &str, path: &str) -> String {
+    let unit = parameter_unit(path);
+    match symbol(path) {
+        Some(sym) => format!("{} — {column}", with_unit(&sym, &unit)),
+        None => with_unit(column, &unit),
+    }
+}
+
 /// The `q`-quantile of sorted values, linearly interpolated.
 pub fn quantile(sorted: &[f64], q: f64) -> f64 {
     if sorted.is_empty() {
@@ -244,7 +285,10 @@ impl Axis {
         // resolve to, when they share a table with a fractional α axis.
         let grid = Self::is_grid(&u) || Self::is_grid(&u[1..]) || Self::is_grid(&u[..u.len() - 1]);
         if u.len() <= Self::MAX_EXACT || u.len() <= 41 && grid {
-            let labels = u.iter().map(|&v| format_number(v)).collect();
+            // A value within 1e-9 of the axis' span of zero is zero (a linspace's
+            // rounding), so no tick reads −5.55112e-17.
+            let span = u[u.len() - 1] - u[0];
+            let labels = u.iter().map(|&v| format_number(if v.abs() < 1e-9 * span { 0.0 } else { v })).collect();
             return Some(Axis { centers: u.clone(), labels, edges: None, exact: u });
         }
         let (lo, hi) = (u[0], u[u.len() - 1]);
@@ -496,6 +540,17 @@ mod tests {
         assert_eq!(b.position(0.0), Some(0));
         assert_eq!(b.position(2401.0), Some(Axis::BINS - 1));
         assert!(Axis::of([1.0, 1.0].into_iter()).is_none());
+    }
+
+    #[test]
+    fn axes_are_labelled_in_the_paper_s_symbols() {
+        assert_eq!(axis_label("surface_alpha", "surface.alpha"), "α — surface_alpha");
+        assert_eq!(axis_label("surface_lambda_v", "surface.lambda[0]"), "λ_v (1/s^(1−α)) — surface_lambda_v");
+        assert_eq!(axis_label("plant_mass", "plant.mass"), "plant_mass (kg)");
+        let ticks = Axis::of((0..5).map(|k| -0.5 + 0.25 * f64::from(k)).chain([0.1 - 0.1])).unwrap();
+        assert!(ticks.labels.contains(&"0".to_owned()), "{:?}", ticks.labels);
+        let linspace = Axis::of((0..=4).map(|k| 0.1 * f64::from(k) - 0.2)).unwrap();
+        assert!(linspace.labels.iter().all(|l| !l.contains("e-17")), "{:?}", linspace.labels);
     }
 
     #[test]

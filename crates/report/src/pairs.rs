@@ -10,7 +10,7 @@ pub(crate) fn heatmaps(ctx: &mut Ctx<'_>, metrics: &[(String, Direction)], max: 
     let mut intro = String::new();
     let _ = writeln!(
         intro,
-        "<p>The median of {} over the other axes, per controller, for each pair of swept numeric \
+        "<p>The median of {} over the other axes, per controller and reference, for each pair of swept numeric \
          parameters (viridis: dark is low; the best cell is outlined; values above the colour bar's top are drawn in its top colour). \
          <span class=\"hatch all\"></span>every run of the cell diverged \
          <span class=\"hatch some\"></span>some runs diverged (hatching over the colour of the others) \
@@ -23,83 +23,87 @@ pub(crate) fn heatmaps(ctx: &mut Ctx<'_>, metrics: &[(String, Direction)], max: 
     for a in 0..params.len() {
         for b in a + 1..params.len() {
             for p in &ctx.presets {
-                for (metric, direction) in metrics {
-                    let Some(mv) = ctx.table.float(metric) else { continue };
-                    let (an, av, ax) = (params[a].name, params[a].values, &params[a].axis);
-                    let (bn, bv, bx) = (params[b].name, params[b].values, &params[b].axis);
-                    let rows: Vec<usize> = (0..ctx.table.len())
-                        .filter(|&i| ctx.table.text_at("preset", i) == p && av[i].is_some() && bv[i].is_some())
-                        .collect();
-                    let pairs: Vec<(Option<usize>, Option<usize>)> = rows
-                        .iter()
-                        .map(|&i| (ax.position(av[i].unwrap_or(f64::NAN)), bx.position(bv[i].unwrap_or(f64::NAN))))
-                        .collect();
-                    let mut xs: Vec<usize> = pairs.iter().filter_map(|p| p.0).collect();
-                    let mut ys: Vec<usize> = pairs.iter().filter_map(|p| p.1).collect();
-                    let mut both: Vec<(usize, usize)> = pairs.iter().filter_map(|&(x, y)| Some((x?, y?))).collect();
-                    xs.sort_unstable();
-                    xs.dedup();
-                    ys.sort_unstable();
-                    ys.dedup();
-                    both.sort_unstable();
-                    both.dedup();
-                    if xs.len() < 2 || ys.len() < 2 {
-                        continue;
-                    }
-                    if ax.edges.is_none() && bx.edges.is_none() && both.len() == xs.len() && both.len() == ys.len() {
-                        continue; // linked for this controller: a line, not a map
-                    }
-                    if drawn >= max {
-                        skipped += 1;
-                        continue;
-                    }
-                    let mut values: Vec<Vec<Vec<f64>>> = vec![vec![Vec::new(); ax.len()]; bx.len()];
-                    let mut cells = vec![vec![HeatCell::default(); ax.len()]; bx.len()];
-                    for (&i, &(x, y)) in rows.iter().zip(&pairs) {
-                        let (Some(x), Some(y)) = (x, y) else { continue };
-                        cells[y][x].runs += 1;
-                        if ctx.table.status(i) == "diverged" {
-                            cells[y][x].diverged += 1;
+                for t in &ctx.trajectories {
+                    for (metric, direction) in metrics {
+                        let Some(mv) = ctx.table.float(metric) else { continue };
+                        let (an, av, ax) = (params[a].name, params[a].values, &params[a].axis);
+                        let (bn, bv, bx) = (params[b].name, params[b].values, &params[b].axis);
+                        let rows: Vec<usize> = (0..ctx.table.len())
+                            .filter(|&i| ctx.table.text_at("preset", i) == p && ctx.table.text_at("trajectory", i) == t)
+                            .filter(|&i| av[i].is_some() && bv[i].is_some())
+                            .collect();
+                        let pairs: Vec<(Option<usize>, Option<usize>)> = rows
+                            .iter()
+                            .map(|&i| (ax.position(av[i].unwrap_or(f64::NAN)), bx.position(bv[i].unwrap_or(f64::NAN))))
+                            .collect();
+                        let mut xs: Vec<usize> = pairs.iter().filter_map(|p| p.0).collect();
+                        let mut ys: Vec<usize> = pairs.iter().filter_map(|p| p.1).collect();
+                        let mut both: Vec<(usize, usize)> = pairs.iter().filter_map(|&(x, y)| Some((x?, y?))).collect();
+                        xs.sort_unstable();
+                        xs.dedup();
+                        ys.sort_unstable();
+                        ys.dedup();
+                        both.sort_unstable();
+                        both.dedup();
+                        if xs.len() < 2 || ys.len() < 2 {
+                            continue;
                         }
-                        if let (true, Some(v)) = (ctx.ok(i), mv[i].filter(|v| !v.is_nan())) {
-                            values[y][x].push(v);
+                        if ax.edges.is_none() && bx.edges.is_none() && both.len() == xs.len() && both.len() == ys.len()
+                        {
+                            continue; // linked for this controller: a line, not a map
                         }
-                    }
-                    for (y, row) in values.into_iter().enumerate() {
-                        for (x, v) in row.into_iter().enumerate() {
-                            if !v.is_empty() {
-                                cells[y][x].value = Some(quantile(&sorted(v), 0.5));
+                        if drawn >= max {
+                            skipped += 1;
+                            continue;
+                        }
+                        let mut values: Vec<Vec<Vec<f64>>> = vec![vec![Vec::new(); ax.len()]; bx.len()];
+                        let mut cells = vec![vec![HeatCell::default(); ax.len()]; bx.len()];
+                        for (&i, &(x, y)) in rows.iter().zip(&pairs) {
+                            let (Some(x), Some(y)) = (x, y) else { continue };
+                            cells[y][x].runs += 1;
+                            if ctx.table.status(i) == "diverged" {
+                                cells[y][x].diverged += 1;
+                            }
+                            if let (true, Some(v)) = (ctx.ok(i), mv[i].filter(|v| !v.is_nan())) {
+                                values[y][x].push(v);
                             }
                         }
-                    }
-                    let rival = rival(ctx, p, metric, *direction);
-                    let (pa, pb) = (parameter_path(ctx, an), parameter_path(ctx, bn));
-                    let map = Heatmap {
-                        title: format!("{} — {metric}", preset_label(p)),
-                        x_ticks: ax.labels.clone(),
-                        y_ticks: bx.labels.clone(),
-                        x_label: with_unit(an, &parameter_unit(&pa)),
-                        y_label: with_unit(bn, &parameter_unit(&pb)),
-                        value_label: with_unit(metric, metric_unit(metric)),
-                        cells,
-                        lower_is_better: *direction == Direction::Lower,
-                        reference: rival.as_ref().map(|r| r.1),
-                    };
-                    let div: usize = map.cells.iter().flatten().map(|c| c.diverged).sum();
-                    let runs: usize = map.cells.iter().flatten().map(|c| c.runs).sum();
-                    let _ = write!(
+                        for (y, row) in values.into_iter().enumerate() {
+                            for (x, v) in row.into_iter().enumerate() {
+                                if !v.is_empty() {
+                                    cells[y][x].value = Some(quantile(&sorted(v), 0.5));
+                                }
+                            }
+                        }
+                        let rival = rival(ctx, p, t, metric, *direction);
+                        let (pa, pb) = (parameter_path(ctx, an), parameter_path(ctx, bn));
+                        let map = Heatmap {
+                            title: format!("{} — {metric}, {t}", preset_label(p)),
+                            x_ticks: ax.labels.clone(),
+                            y_ticks: bx.labels.clone(),
+                            x_label: axis_label(an, &pa),
+                            y_label: axis_label(bn, &pb),
+                            value_label: with_unit(metric, metric_unit(metric)),
+                            cells,
+                            lower_is_better: *direction == Direction::Lower,
+                            reference: rival.as_ref().map(|r| r.1),
+                        };
+                        let div: usize = map.cells.iter().flatten().map(|c| c.diverged).sum();
+                        let runs: usize = map.cells.iter().flatten().map(|c| c.runs).sum();
+                        let _ = write!(
                         html,
                         "<figure>{}<figcaption>{} runs, {} diverged{}</figcaption></figure>",
                         heatmap::render(&map, drawn),
                         runs,
                         div,
                         rival.map_or_else(String::new, |(name, v)| format!(
-                            "; • better than {}'s median over its runs ({})",
+                            "; • better than {}'s median over its runs on the {t} ({}), the best integral controller there",
                             escape(&preset_label(&name)),
                             format_number(v)
                         )),
                     );
-                    drawn += 1;
+                        drawn += 1;
+                    }
                 }
             }
         }

@@ -3,9 +3,16 @@
 
 use super::*;
 
-/// For a fractional-surface preset: the integral-surface preset of the table with the
-/// best median of `metric` over its `ok` runs, and that median.
-pub(crate) fn rival(ctx: &Ctx<'_>, preset: &str, metric: &str, direction: Direction) -> Option<(String, f64)> {
+/// The yardstick of a fractional controller's heatmap cell on reference `trajectory`:
+/// the integral controller with the best median of `metric` over its `ok` runs there, and
+/// that median; `None` for an integral-surface preset.
+pub(crate) fn rival(
+    ctx: &Ctx<'_>,
+    preset: &str,
+    trajectory: &str,
+    metric: &str,
+    direction: Direction,
+) -> Option<(String, f64)> {
     let fractional = |name: &str| Preset::from_name(name).map(|p| p.surface == wmr_controller::SurfaceKind::Fractional);
     if fractional(preset) != Some(true) {
         return None;
@@ -17,6 +24,7 @@ pub(crate) fn rival(ctx: &Ctx<'_>, preset: &str, metric: &str, direction: Direct
         .filter_map(|p| {
             let v: Vec<f64> = (0..ctx.table.len())
                 .filter(|&i| ctx.ok(i) && ctx.table.text_at("preset", i) == p.as_str())
+                .filter(|&i| ctx.table.text_at("trajectory", i) == trajectory)
                 .filter_map(|i| values[i].filter(|x| !x.is_nan()))
                 .collect();
             (!v.is_empty()).then(|| (p.clone(), quantile(&sorted(v), 0.5)))
