@@ -598,6 +598,8 @@ fn report_of_the_smoke_sweep_has_every_section() {
     for (id, title) in wmr_report::SECTIONS {
         assert!(html.contains(&format!("<section id=\"{id}\">\n<h2>{}</h2>", title)), "section {id}");
     }
+    // The world is stated: the smoke sweep's robot has no torque limit.
+    assert!(html.contains("The world of these runs: <strong>unlimited torque</strong> (the largest peak"), "world");
     // Self-contained: no scripts, no external resources.
     for banned in ["<script", "src=\"http", "href=\"http", "@import", "url(http"] {
         assert!(!html.contains(banned), "{banned}");

@@ -105,6 +105,71 @@ pub(crate) fn verdict_text(ctx: &Ctx<'_>, metrics: &[&str]) -> String {
     parts.join("; ")
 }
 
+/// What the actuators, the controller and the sensors may do in the table's runs, and
+/// the fault — from the scenario of its first row, with the swept columns named — and the
+/// largest peak torque any completed run applied.
+pub(crate) fn world(ctx: &Ctx<'_>) -> Option<String> {
+    let t = ctx.table;
+    let origin = replay::origin_of(t).ok()?;
+    let s = replay::scenario_of(t, &origin, 0).ok()?;
+    let swept = |column: &str| t.parameter_columns().iter().any(|c| c.starts_with(column));
+    let list = |v: &[f64]| v.iter().map(|x| format_number(*x)).collect::<Vec<_>>().join(", ");
+    let peak = t
+        .float("tau_peak")
+        .and_then(|c| (0..t.len()).filter(|&i| t.status(i) == "ok").filter_map(|i| c[i]).reduce(f64::max));
+    let mut parts = Vec::new();
+    let torque = match (swept("plant_torque_limit"), s.plant.torque_limit) {
+        (true, _) => "a torque limit that the table sweeps".to_owned(),
+        (false, Some(l)) => format!("torque limited to ±{} N·m per wheel", format_number(l)),
+        (false, None) => "<strong>unlimited torque</strong>".to_owned(),
+    };
+    parts.push(match peak {
+        Some(p) => format!("{torque} (the largest peak a completed run applied: {} N·m)", format_number(p)),
+        None => torque,
+    });
+    if let Some(r) = s.plant.torque_rate_limit {
+        parts.push(format!("torque rate limited to {} N·m/s", format_number(r)));
+    }
+    if s.plant.viscous_friction != 0.0
+        || s.plant.coulomb_friction != 0.0
+        || swept("plant_viscous")
+        || swept("plant_coulomb")
+    {
+        parts.push("wheel friction".to_owned());
+    }
+    let period = s.control.period_for(s.solver.step);
+    parts.push(if swept("control_period") {
+        format!("a control period that the table sweeps (integration step {} s)", format_number(s.solver.step))
+    } else if period == s.solver.step {
+        format!("control at every integration step (h = {} s)", format_number(s.solver.step))
+    } else {
+        format!(
+            "control every {} s on an integration step of {} s",
+            format_number(period),
+            format_number(s.solver.step)
+        )
+    });
+    if swept("control_delay") {
+        parts.push("an input delay that the table sweeps".to_owned());
+    } else if s.control.delay > 0.0 {
+        parts.push(format!("an input delay of {} control periods", format_number(s.control.delay)));
+    }
+    let noisy = s.noise.pose.iter().chain(&s.noise.velocity).chain(&s.noise.velocity_quantum).any(|v| *v != 0.0);
+    parts.push(if noisy || swept("noise_") { "noisy measurement".to_owned() } else { "exact measurement".to_owned() });
+    let fault = if s.fault.enabled {
+        format!(
+            "the fault: effectiveness loss [{}] and bias [{}] from T_f = {} s{}",
+            list(&s.fault.loss),
+            list(&s.fault.bias),
+            format_number(s.fault.onset),
+            if swept("fault_") { " (the table sweeps some of these)" } else { "" }
+        )
+    } else {
+        "no fault".to_owned()
+    };
+    Some(format!("The world of these runs: {}; {fault}.", parts.join(", ")))
+}
+
 pub(crate) fn overview(ctx: &Ctx<'_>) -> String {
     let t = ctx.table;
     let m = &t.manifest;
@@ -132,6 +197,9 @@ pub(crate) fn overview(ctx: &Ctx<'_>) -> String {
         ctx.presets.iter().map(|p| escape(&preset_label(p))).collect::<Vec<_>>().join(", "),
         ctx.trajectories.iter().map(|p| escape(p)).collect::<Vec<_>>().join(", ")
     );
+    if let Some(line) = world(ctx) {
+        let _ = writeln!(s, "<p>{line}</p>");
+    }
     if t.manifest.explore().is_none()
         && let Some(line) = super::boundary::divergence_phases(t, false)
     {
