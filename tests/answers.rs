@@ -70,9 +70,32 @@ fn saltelli_indices_are_the_estimators_on_the_tables_rows() {
         assert!((f["ST"].as_f64().unwrap() - expected.st[k]).abs() < 1e-12);
         assert!(f["S1_conf"].as_f64().unwrap() > 0.0);
     }
-    let text = wmr(&["sensitivity", out.to_str().unwrap(), "--metric", "iae_x_post"]);
+    let text = wmr(&["sensitivity", out.to_str().unwrap(), "--metric", "iae_x_post", "--bootstrap", "50"]);
     let text = String::from_utf8_lossy(&text.stdout).into_owned();
     assert!(text.contains("every design row has a value") && text.contains("surface.alpha"), "{text}");
+    // An index of at least 0.05 with a wider interval is flagged, with the N it would need.
+    let mut ratio: f64 = 0.0;
+    for (k, name) in ["surface.alpha", "fault.loss"].iter().enumerate() {
+        let f = &group["factors"][k];
+        let line = text.lines().find(|l| l.starts_with(name)).unwrap();
+        let wide = |i: &str| {
+            let (v, c) = (f[i].as_f64().unwrap().abs(), f[format!("{i}_conf")].as_f64().unwrap());
+            (v >= 0.05 && c > v).then(|| c / v)
+        };
+        for i in ["S1", "ST"] {
+            assert_eq!(
+                wide(i).is_some(),
+                line.contains(&format!("{i} interval wider")) || line.contains("intervals wider")
+            );
+            ratio = ratio.max(wide(i).unwrap_or(0.0));
+        }
+    }
+    if ratio > 0.0 {
+        let needed = ((8.0 * ratio * ratio).ceil() as usize).next_power_of_two();
+        assert!(text.contains(&format!("about N = {needed} base samples")), "{text}");
+    } else {
+        assert!(!text.contains("warning: an interval"), "{text}");
+    }
     // Not a metric, no design: one-line errors, exit 2.
     let bad = wmr(&["sensitivity", out.to_str().unwrap(), "--metric", "ise"]);
     assert_eq!(bad.status.code(), Some(2));

@@ -36,6 +36,28 @@ fn missing_line(g: &sensitivity::GroupResult, rule: OnMissing) -> String {
     }
 }
 
+/// Indices below this are "not influential" whatever their interval: only larger ones are
+/// flagged when their 95 % interval is wider than they are.
+const WIDE_FLOOR: f64 = 0.05;
+
+/// For a Sobol' group with an index of at least [`WIDE_FLOOR`] whose interval is wider
+/// than it: the largest ratio interval / index, and the base samples (the next power of
+/// two) that would bring every such ratio below 1, since the half-width falls as 1/√N.
+fn needed_samples(g: &wmr_runner::analysis::sensitivity::GroupResult) -> Option<(f64, usize)> {
+    let ratio = g
+        .factors
+        .iter()
+        .flat_map(|f| match f.values {
+            FactorValues::Sobol { s1, s1_conf, st, st_conf } => vec![(s1, s1_conf), (st, st_conf)],
+            FactorValues::Morris(_) => Vec::new(),
+        })
+        .filter(|(v, c)| v.abs() >= WIDE_FLOOR && c.is_finite() && *c > v.abs())
+        .map(|(v, c)| c / v.abs())
+        .fold(None, |m: Option<f64>, r| Some(m.map_or(r, |m| m.max(r))))?;
+    let needed = (g.used as f64 * ratio * ratio).ceil() as usize;
+    Some((ratio, needed.next_power_of_two()))
+}
+
 fn text(result: &SensitivityResult, table: &ResultsTable) -> String {
     let mut out = String::new();
     for g in &result.groups {
@@ -64,9 +86,16 @@ fn text(result: &SensitivityResult, table: &ResultsTable) -> String {
         for f in &g.factors {
             match f.values {
                 FactorValues::Sobol { s1, s1_conf, st, st_conf } => {
+                    let wide = |v: f64, c: f64| v.abs() >= WIDE_FLOOR && c > v.abs();
+                    let flag = match (wide(s1, s1_conf), wide(st, st_conf)) {
+                        (false, false) => "",
+                        (true, false) => "  ← S1 interval wider than S1",
+                        (false, true) => "  ← ST interval wider than ST",
+                        (true, true) => "  ← intervals wider than the indices",
+                    };
                     let _ = writeln!(
                         out,
-                        "{:<width$}  {:>8}  {:>8}  {:>8}  {:>8}",
+                        "{:<width$}  {:>8}  {:>8}  {:>8}  {:>8}{flag}",
                         f.name,
                         fixed(s1),
                         fixed(s1_conf),
@@ -87,6 +116,13 @@ fn text(result: &SensitivityResult, table: &ResultsTable) -> String {
                     );
                 }
             }
+        }
+        if let Some((ratio, needed)) = needed_samples(g) {
+            let _ = writeln!(
+                out,
+                "\nwarning: an interval is up to {ratio:.1}× as wide as its index (indices ≥ {WIDE_FLOOR}); intervals shrink as 1/√N, so about N = {needed} base samples would make every such interval narrower than its index (now N = {})",
+                g.used
+            );
         }
         if !g.s2.is_empty() {
             let _ = writeln!(out, "\nsecond order:");
