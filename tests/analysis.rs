@@ -598,6 +598,18 @@ fn report_of_the_smoke_sweep_has_every_section() {
     for (id, title) in wmr_report::SECTIONS {
         assert!(html.contains(&format!("<section id=\"{id}\">\n<h2>{}</h2>", title)), "section {id}");
     }
+    // Every claim of the paper has a line, with a verdict per reference.
+    let claims = &html[html.find("<table class=\"results claims\">").expect("the claims table")..];
+    let claims = &claims[..claims.find("</table>").unwrap()];
+    assert_eq!(claims.matches("<tr>").count(), 1 + 7, "a header and seven claims");
+    for claim in ["faster initial convergence", "less chattering", "smaller steady-state error"] {
+        assert!(claims.contains(claim), "{claim}");
+    }
+    let verdicts = claims.matches("class=\"holds\"").count()
+        + claims.matches("class=\"fails\"").count()
+        + claims.matches("class=\"partly\"").count()
+        + claims.matches("<td>no value</td>").count();
+    assert_eq!(verdicts, 7 * 3, "a verdict per claim and reference");
     // The world is stated: the smoke sweep's robot has no torque limit.
     assert!(html.contains("The world of these runs: <strong>unlimited torque</strong> (the largest peak"), "world");
     // Self-contained: no scripts, no external resources.

@@ -477,6 +477,9 @@ table.results td.winner { font-weight: 700; }
 table.results td.at-bound { background: #fdf1e0; }
 table.worst td { white-space: nowrap; }
 div.wide { overflow-x: auto; }
+table.claims td.holds { color: #1e6b1e; font-weight: 700; }
+table.claims td.fails { color: #a01515; font-weight: 700; }
+table.claims td.partly { color: #8a4b00; font-weight: 700; }
 table.chosen td.params { white-space: nowrap; text-align: left; font-size: 12px; }
 .bound { font-size: 10px; color: #8a4b00; background: #fbe1bd; border-radius: 3px; padding: 0 4px; margin-left: 2px; white-space: nowrap; }
 .charts { display: flex; flex-wrap: wrap; gap: 10px; }

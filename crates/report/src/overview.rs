@@ -170,6 +170,97 @@ pub(crate) fn world(ctx: &Ctx<'_>) -> Option<String> {
     Some(format!("The world of these runs: {}; {fault}.", parts.join(", ")))
 }
 
+/// The paper's claims for FOSMC+STA, each with the column that measures it.
+const CLAIMS: [(&str, &[&str]); 7] = [
+    ("smaller tracking error (ISE, IAE, ITAE of x and y)", &PAPER_METRICS),
+    ("smaller tracking error after the fault", &PAPER_METRICS_POST),
+    ("faster initial convergence", &["convergence_time"]),
+    ("faster recovery after the fault", &["recovery_time"]),
+    ("smaller peak error after the fault (overshoot)", &["pos_err_max_post"]),
+    ("smaller steady-state error", &["pos_err_final"]),
+    ("less chattering", &["chatter_right", "chatter_left"]),
+];
+
+/// Whether each of the paper's claims holds in this table, per reference: FOSMC+STA's
+/// run of the comparison table against the best of the integral controllers' runs of
+/// that table on the claim's columns (a claim holds when FOSMC+STA is better on every
+/// one). `None` without FOSMC+STA or without an integral controller.
+pub(crate) fn claims(ctx: &Ctx<'_>) -> Option<String> {
+    let fosmc = Preset::FOSMC_STA.name().into_owned();
+    let integral: Vec<&String> = ctx
+        .presets
+        .iter()
+        .filter(|p| Preset::from_name(p).is_some_and(|q| q.surface == wmr_controller::SurfaceKind::Integral))
+        .collect();
+    if !ctx.presets.contains(&fosmc) || integral.is_empty() {
+        return None;
+    }
+    let chosen = chosen_runs(ctx, &PAPER_METRICS);
+    let value = |m: &str, i: usize| ctx.table.float(m).and_then(|c| c[i]);
+    let mut s =
+        String::from("<table class=\"results claims\"><tr><th>the paper's claim for FOSMC+STA</th><th>columns</th>");
+    for t in &ctx.trajectories {
+        let _ = write!(s, "<th>{}</th>", escape(t));
+    }
+    s.push_str("</tr>\n");
+    for (claim, columns) in CLAIMS {
+        let _ = write!(s, "<tr><td>{}</td><td><code>{}</code></td>", escape(claim), escape(&columns.join(", ")));
+        for t in &ctx.trajectories {
+            let Some(&f) = chosen.get(&(t.clone(), fosmc.clone())) else {
+                s.push_str("<td>—</td>");
+                continue;
+            };
+            let mut verdicts = Vec::new();
+            for m in columns {
+                let dir = query::direction(m).unwrap_or(Direction::Lower);
+                let rival = integral
+                    .iter()
+                    .filter_map(|p| {
+                        chosen.get(&(t.clone(), (*p).clone())).and_then(|&i| Some(((*p).clone(), value(m, i)?)))
+                    })
+                    .reduce(|a, b| if dir.better(b.1, a.1) { b } else { a });
+                verdicts.push(match (value(m, f), rival) {
+                    (Some(v), Some((_, r))) => Some((dir.better(v, r), v, r)),
+                    _ => None,
+                });
+            }
+            let cell = if verdicts.iter().any(Option::is_none) {
+                "<td>no value</td>".to_owned()
+            } else {
+                let all: Vec<(bool, f64, f64)> = verdicts.into_iter().flatten().collect();
+                let held = all.iter().filter(|v| v.0).count();
+                let detail = if all.len() == 1 {
+                    format!(" ({} vs {})", format_number(all[0].1), format_number(all[0].2))
+                } else {
+                    format!(" ({held} of {})", all.len())
+                };
+                let (class, word) = match held {
+                    h if h == all.len() => ("holds", "holds"),
+                    0 => ("fails", "fails"),
+                    _ => ("partly", "partly"),
+                };
+                format!("<td class=\"{class}\">{word}{}</td>", escape(&detail))
+            };
+            s.push_str(&cell);
+        }
+        s.push_str("</tr>\n");
+    }
+    s.push_str("</table>\n");
+    let mut blocks: Vec<&str> = (0..ctx.table.len()).map(|i| ctx.table.text_at("block", i)).collect();
+    blocks.sort_unstable();
+    blocks.dedup();
+    if blocks.len() > 1 {
+        let _ = writeln!(
+            s,
+            "<p class=\"note\"><strong>This table has {} blocks ({}), pooled here and in the comparison tables:</strong> the runs compared may come from different blocks, which may be different worlds; sweep one block alone to judge the claims in it.</p>",
+            blocks.len(),
+            escape(&blocks.join(", "))
+        );
+    }
+    s.push_str("<p class=\"note\">Each cell compares FOSMC+STA's run of the comparison table below with the best of the integral controllers' runs there, column by column (FOSMC+STA vs the best integral value in brackets). A claim holds on a reference when FOSMC+STA is better on every column.</p>\n");
+    Some(s)
+}
+
 pub(crate) fn overview(ctx: &Ctx<'_>) -> String {
     let t = ctx.table;
     let m = &t.manifest;
@@ -229,6 +320,9 @@ pub(crate) fn overview(ctx: &Ctx<'_>) -> String {
     let post = if searched { String::new() } else { verdict_text(ctx, &PAPER_METRICS_POST) };
     if !post.is_empty() {
         let _ = writeln!(s, "<p class=\"lead\">After the fault: {post}.</p>");
+    }
+    if !searched && let Some(table) = claims(ctx) {
+        s.push_str(&table);
     }
     if !m.parameter_columns.is_empty() {
         let _ = write!(
