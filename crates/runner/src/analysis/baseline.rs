@@ -54,10 +54,11 @@ pub const DEFAULT_GROUP_BY: [&str; 2] = ["preset", "trajectory"];
 
 /// Per-metric tolerances a new baseline starts with, beyond the defaults.
 ///
-/// The recovery time is a multiple of the solver step: a change in the last digits of
-/// the error can move it by a step, so it gets two default steps (2 ms) of slack.
+/// The recovery and convergence times are multiples of the solver step: a change in the
+/// last digits of the error can move them by a step, so they get two default steps (2 ms)
+/// of slack.
 pub fn initial_atol(metric: &str) -> Option<f64> {
-    (metric == "recovery_time").then_some(2e-3)
+    matches!(metric, "recovery_time" | "convergence_time").then_some(2e-3)
 }
 
 /// A problem with a baseline file or with checking against it.
