@@ -628,7 +628,12 @@ fn report_of_the_smoke_sweep_has_every_section() {
     assert!(paper.matches("<svg").count() >= 6, "error against chattering and peak torque per reference");
     // Parameter plots with units on the axes, heatmaps, re-simulated runs.
     let params = &html[html.find("id=\"parameters\"").unwrap()..html.find("id=\"heatmaps\"").unwrap()];
-    assert!(params.contains("surface_lambda_v (1/s^(1−α))"), "axis label with unit");
+    assert!(params.contains("λ_v (1/s^(1−α)) — surface_lambda_v"), "axis label in symbols with unit");
+    assert!(
+        params.contains(
+            "dashed: the median of ISMC, ISMC+ERA, ISMC+STA, for which the table does not vary surface_alpha"
+        )
+    );
     assert!(params.matches("<svg").count() >= 9, "{}", params.matches("<svg").count());
     let maps = &html[html.find("id=\"heatmaps\"").unwrap()..html.find("id=\"fault-response\"").unwrap()];
     assert!(maps.contains("<pattern id=\"hatch-0\""), "diverged cells have a pattern");

@@ -100,13 +100,14 @@ pub(crate) fn parameters(ctx: &Ctx<'_>, metrics: &[(String, Direction)]) -> Stri
             let Some(mv) = ctx.table.float(metric) else { continue };
             let mut chart = Chart {
                 title: format!("{metric} vs {name}"),
-                x_label: with_unit(name, &unit),
+                x_label: axis_label(name, &path),
                 y_label: with_unit(metric, metric_unit(metric)),
                 size: (420, 290),
                 ..Chart::default()
             };
             let mut all = Vec::new();
             let mut diverged = 0;
+            let mut references: Vec<String> = Vec::new();
             for p in &ctx.presets {
                 let mut buckets: Vec<Vec<f64>> = vec![Vec::new(); axis.len()];
                 for i in 0..ctx.table.len() {
@@ -136,15 +137,38 @@ pub(crate) fn parameters(ctx: &Ctx<'_>, metrics: &[(String, Direction)]) -> Stri
                 if line.is_empty() {
                     continue;
                 }
+                if line.len() == 1 && axis.len() > 1 {
+                    // A controller this parameter does not move (an integral controller on
+                    // a fractional axis): its median as a reference line across the axis,
+                    // not a point at the one value it resolves to.
+                    let (first, last) = (axis.centers[0], axis.centers[axis.len() - 1]);
+                    let level = line[0].1;
+                    chart.lines.push(Line {
+                        dashed: true,
+                        width: 1,
+                        ..Line::new(vec![(first, level), (last, level)], ctx.colour(p))
+                    });
+                    references.push(preset_label(p));
+                    continue;
+                }
                 chart.bands.push(Band { points: band, colour: ctx.colour(p) });
                 chart.lines.push(Line { markers: true, ..Line::new(line, ctx.colour(p)) });
             }
             chart.log_y = log_worthy(&all);
-            let caption = if diverged > 0 {
+            let mut caption = if diverged > 0 {
                 format!("{diverged} diverged runs have no value and are not drawn; see the heatmaps")
             } else {
                 String::new()
             };
+            if !references.is_empty() {
+                if !caption.is_empty() {
+                    caption.push_str("; ");
+                }
+                caption.push_str(&format!(
+                    "dashed: the median of {}, for which the table does not vary {name}",
+                    references.join(", ")
+                ));
+            }
             let _ =
                 write!(s, "<figure>{}<figcaption>{}</figcaption></figure>", chart::render(&chart), escape(&caption));
         }
