@@ -8,6 +8,7 @@
 
 use super::*;
 use crate::chart::{Chart, Line, render};
+use wmr_optim::pareto::non_dominated;
 use wmr_store::table::Cell;
 
 /// The columns shown beside the errors of a whole-run and of a post-fault table.
@@ -176,22 +177,6 @@ fn column_optima(ctx: &Ctx<'_>, metrics: &[&str]) -> String {
     s
 }
 
-/// Indices into `points` (x, y; both lower is better) of the non-dominated ones, by
-/// increasing x.
-pub(crate) fn non_dominated(points: &[(f64, f64)]) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..points.len()).collect();
-    order.sort_by(|&a, &b| points[a].0.total_cmp(&points[b].0).then(points[a].1.total_cmp(&points[b].1)));
-    let mut front = Vec::new();
-    let mut lowest = f64::INFINITY;
-    for k in order {
-        if points[k].1 < lowest {
-            lowest = points[k].1;
-            front.push(k);
-        }
-    }
-    front
-}
-
 /// Lightens `c` towards white by `f` (0: unchanged, 1: white).
 fn lighten((r, g, b): (u8, u8, u8), f: f64) -> (u8, u8, u8) {
     let mix = |c: u8| (f64::from(c) + (255.0 - f64::from(c)) * f).round() as u8;
@@ -236,7 +221,8 @@ fn tradeoffs(ctx: &Ctx<'_>, error: &str, chosen: &HashMap<(String, String), usiz
                 }
                 let colour = ctx.colour(p);
                 lines.push(Line { width: 0, markers: true, ..Line::new(points.clone(), lighten(colour, 0.6)) });
-                let front: Vec<(f64, f64)> = non_dominated(&points).into_iter().map(|k| points[k]).collect();
+                let pairs: Vec<[f64; 2]> = points.iter().map(|&(x, y)| [x, y]).collect();
+                let front: Vec<(f64, f64)> = non_dominated(&pairs).into_iter().map(|k| points[k]).collect();
                 lines.push(Line { width: 2, markers: true, ..Line::new(front, colour) });
                 if let Some(&i) = chosen.get(&(t.clone(), p.clone()))
                     && let (Some(x), Some(y)) = (c[i], e[i])
@@ -271,15 +257,15 @@ fn tradeoffs(ctx: &Ctx<'_>, error: &str, chosen: &HashMap<(String, String), usiz
 
 #[cfg(test)]
 mod tests {
-    use super::non_dominated;
+    use wmr_optim::pareto::non_dominated;
 
     #[test]
     fn the_front_keeps_exactly_the_points_nothing_beats_on_both() {
-        let points = [(1.0, 5.0), (2.0, 3.0), (2.5, 4.0), (3.0, 1.0), (0.5, 9.0), (3.0, 2.0), (4.0, 1.0)];
+        let points = [[1.0, 5.0], [2.0, 3.0], [2.5, 4.0], [3.0, 1.0], [0.5, 9.0], [3.0, 2.0], [4.0, 1.0]];
         let front = non_dominated(&points);
         assert_eq!(front, [4, 0, 1, 3]);
         for (k, p) in points.iter().enumerate() {
-            let dominated = points.iter().any(|q| q.0 <= p.0 && q.1 <= p.1 && q != p);
+            let dominated = points.iter().any(|q| q[0] <= p[0] && q[1] <= p[1] && q != p);
             assert_eq!(!dominated, front.contains(&k), "{p:?}");
         }
     }

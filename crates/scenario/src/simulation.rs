@@ -123,6 +123,12 @@ impl Phase {
     /// Every phase, in time order.
     pub const ALL: [Phase; 2] = [Phase::StartUp, Phase::PostFault];
 
+    /// The phase called `name` (`start-up`, `post-fault`), as in the `divergence_phase`
+    /// column.
+    pub fn from_name(name: &str) -> Option<Phase> {
+        Phase::ALL.into_iter().find(|p| p.as_str() == name)
+    }
+
     /// `start-up` or `post-fault`, as in the `divergence_phase` column.
     pub fn as_str(self) -> &'static str {
         match self {

@@ -16,6 +16,7 @@ use wmr_scenario::scenario::Scenario;
 use wmr_scenario::simulation::{RunRecord, Status, Workspace, simulate};
 use wmr_store::table::ResultsTable;
 
+use super::compare::relative_difference;
 use super::replay::{self, ReplayError};
 
 /// What to check and how strictly.
@@ -81,8 +82,7 @@ pub fn at_half_step(scenario: &Scenario) -> Scenario {
 }
 
 fn relative(a: f64, b: f64) -> f64 {
-    let scale = a.abs().max(b.abs());
-    if scale == 0.0 { 0.0 } else { (a - b).abs() / scale }
+    relative_difference(Some(a), Some(b)).unwrap_or(0.0)
 }
 
 /// Compares a row with its run at half the step.

@@ -651,8 +651,7 @@ impl Folder {
                         c.filter(|v| v.is_valid(i) && status == "ok").map(|v| v.value(i)).filter(|v| v.is_finite())
                     })
                     .collect();
-                let phase =
-                    phases.get(i).and_then(|p| Phase::ALL.into_iter().find(|q| p.as_deref() == Some(q.as_str())));
+                let phase = phases.get(i).and_then(|p| p.as_deref().and_then(Phase::from_name));
                 known.insert(
                     index.value(i),
                     KnownRun { run_id: ids[i].clone().unwrap_or_default(), status, phase, values },

@@ -106,9 +106,9 @@ fn boundary(v: &toml::Value) -> Result<Boundary, String> {
     }
     let table = v.as_table().ok_or_else(|| format!("boundary: {EXPECTED}, got {v}"))?;
     if let Some(phase) = table.get("divergence") {
-        let phase = Phase::ALL
-            .into_iter()
-            .find(|p| phase.as_str() == Some(p.as_str()))
+        let phase = phase
+            .as_str()
+            .and_then(Phase::from_name)
             .filter(|_| table.len() == 1)
             .ok_or_else(|| format!("boundary: {EXPECTED}, got {v}"))?;
         return Ok(Boundary::Divergence { phase });

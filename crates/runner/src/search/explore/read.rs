@@ -76,7 +76,7 @@ pub fn read(table: &ResultsTable) -> Result<Explored, String> {
             }
             _ => 0,
         };
-        let phase = Phase::ALL.into_iter().find(|p| p.as_str() == table.text_at("divergence_phase", i));
+        let phase = Phase::from_name(table.text_at("divergence_phase", i));
         outcomes.entry(id).or_insert_with(|| vec![None; presets.len()])[slot] = Some(Outcome { status, phase, value });
         if let Some(g) = generations_column.and_then(|g| g[i]) {
             generation.insert(id, g as u32);
